@@ -36,6 +36,7 @@ run: $(STAMP)
 	fi
 
 test: $(STAMP)
+	$(BIN)/python -m mypy
 	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(BIN)/python -m pytest -q -n 2 --dist worksteal
 
 bench: $(STAMP)
