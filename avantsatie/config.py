@@ -387,6 +387,21 @@ def _servo_joint_kind(value: Any) -> str:
     return "adelino-joint" if _ADELINO_JOINT_KEYS & set(keys) else "dynamixel-joint"
 
 
+class AdelinoTwinConfig(Model):
+    """What the simulated board does on first contact, as the Uno does (docs/adelino.md, "First contact")."""
+
+    # Opening the port resets the Uno (DTR): the bootloader, then the sketch's setup.
+    reset_on_open: bool = True
+    # From the reset to the first state frame: ~1.4 s bootloader (LED flashes, its 1 s timeout) and the
+    # setup's 0.4 s LED self-test; bytes sent meanwhile go to the bootloader, not the sketch.
+    boot_s: Annotated[float, Field(ge=0, le=10)] = 1.82
+    # A state frame sent before the reset still sits in the USB-serial chip and arrives after the open.
+    stale_frame: bool = True
+    # While the LED matrix is shown interrupts are off (30 µs per WS2812B pixel): the UART keeps this many
+    # bytes (its 2-byte buffer and the one arriving); the rest that arrive meanwhile are lost.
+    uart_buffer_bytes: Annotated[int, Field(ge=1, le=64)] = 3
+
+
 class AdelinoBoardConfig(Model):
     """The Adelino board's link (protocol = "adelino"): link checks, the face's LED matrix."""
 
@@ -400,6 +415,9 @@ class AdelinoBoardConfig(Model):
     keepalive_s: Annotated[float, Field(gt=0, lt=0.5)] = 0.1
     led_matrix: bool = False
     led_brightness: Annotated[int, Field(ge=0, le=255)] = 24
+    # After the link is lost: how often the port is tried again (it comes back within the session).
+    reconnect_s: Annotated[float, Field(gt=0, le=60)] = 0.5
+    sim: AdelinoTwinConfig = AdelinoTwinConfig()
 
 
 class ServosConfig(Model):
