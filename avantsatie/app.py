@@ -211,8 +211,9 @@ class App:
                 self._spawn = start
                 start(self._projector().run(), "projector")
                 await self._start_robot()
-                if self.world is not None and isinstance(self.rig.bus.peer, SimServoBus):
-                    self.world.attach_servos(self.rig.bus.peer)  # the player sees the simulated arm
+                peer = self.rig.bus.peer if self.rig.bus is not None else None
+                if self.world is not None and isinstance(peer, SimServoBus):
+                    self.world.attach_servos(peer)  # the player sees the simulated arm
                 for coro, name in self.rig.tasks():
                     start(coro, name)
                 piano = open_piano(self.config.piano, self.clock, self._on_note, self._piano_status)

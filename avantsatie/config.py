@@ -136,7 +136,8 @@ class KeyGeometry(Model):
         norm = math.sqrt(sum(c * c for c in value))
         if norm < 1e-9:
             raise ValueError("key_direction is a zero vector (expected a direction such as [1, 0, 0])")
-        return tuple(c / norm for c in value)  # type: ignore[return-value]
+        x, y, z = value
+        return (x / norm, y / norm, z / norm)
 
 
 class PianoConfig(Model):
@@ -436,6 +437,16 @@ class ServosConfig(Model):
                 f" (expected each [[servos.joints]] with {expected})"
             )
         return self
+
+    @property
+    def dynamixel_joints(self) -> tuple[ServoJointConfig, ...]:
+        """The joints as Dynamixel servos (protocol "dynamixel": the validator made them all so)."""
+        return tuple(j for j in self.joints if isinstance(j, ServoJointConfig))
+
+    @property
+    def adelino_joints(self) -> tuple[AdelinoJointConfig, ...]:
+        """The joints as the board's calibrated channels (protocol "adelino")."""
+        return tuple(j for j in self.joints if isinstance(j, AdelinoJointConfig))
 
 
 class CameraConfig(Model):

@@ -148,18 +148,18 @@ class RobotRig:
         return [(self.controller.run(), "controller"), (self.bus.run_status_polls(), "servo-status")]
 
     async def recheck(self) -> dict[str, Any]:
-        """Ping every servo (between sessions): what answered, and whether the bus is online."""
+        """Check every servo (between sessions): what answered, what did not and why, and whether the robot
+        is online."""
         bus = self.bus
         if bus is None or not bus.online:
             return {"online": False, "answered": []}
-        answered, missing = [], {}
-        for servo_id in bus.servo_ids:
-            try:
-                await bus.ping(servo_id)
-                answered.append(servo_id)
-            except OSError as err:
-                missing[str(servo_id)] = str(err)
-        return {"online": bus.online and not missing, "answered": answered, "missing": missing}
+        missing = await bus.check()
+        answered = [i for i in bus.servo_ids if i not in missing]
+        return {
+            "online": bus.online and not missing,
+            "answered": answered,
+            "missing": {str(i): why for i, why in missing.items()},
+        }
 
     async def rest_torque_off(self) -> None:
         """Operator: park at rest through the filter, then torque off and close the bus."""

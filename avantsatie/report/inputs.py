@@ -111,7 +111,7 @@ def _level(path: Path, index: int, raw: Any, problems: list[str]) -> LevelMeasur
         return None
     values: dict[str, Any] = {}
     for key, kind in (("level", int), ("time_s", float), ("wrong_hot", int), ("wrong_cold", int)):
-        value = raw.get(key)
+        value: Any = raw.get(key)  # a JSON value: checked below
         ok = isinstance(value, int | float) and not isinstance(value, bool)
         if ok and kind is int:
             ok = isinstance(value, int) or float(value).is_integer()
@@ -178,6 +178,7 @@ def read_summary(folder: Path, problems: list[str]) -> SessionRecord | None:
                 levels.append(level)
     if len(problems) > before:
         return None
+    assert isinstance(participant, str) and isinstance(condition, str) and isinstance(completed, bool)
     reason = data.get("exit_reason")
     return SessionRecord(
         folder=folder,
@@ -211,7 +212,7 @@ def read_answers_json(
     for key, expected in (("participant", session.participant), ("condition", session.condition.value)):
         if key in data and data[key] != expected:
             problems.append(f"{path}: {key}: {data[key]!r} (expected {expected!r}, as in its summary.json)")
-    raw = data.get("answers") if isinstance(data.get("answers"), dict) else data
+    raw: dict[str, Any] = data["answers"] if isinstance(data.get("answers"), dict) else data
     answers: dict[str, int] = {}
     for key, value in raw.items():
         if raw is data and key in ANSWER_METADATA:

@@ -9,6 +9,7 @@ from collections.abc import Collection, Iterable, Mapping, Sequence
 from html import escape
 
 from avantsatie.config import Condition
+from avantsatie.game.measures import LevelMeasures
 from avantsatie.report.figures import LABELS, bar_chart
 from avantsatie.report.inputs import ItemLike, StudyData
 from avantsatie.report.measures import (
@@ -135,20 +136,20 @@ def mean_sd(values: Sequence[float]) -> str:
 
 def per_level_table(study: StudyData) -> str:
     """Mean ± SD of each objective measure per condition and level, over the counted sessions."""
-    cells: dict[tuple[Condition, int], list] = {}
+    cells: dict[tuple[Condition, int], list[LevelMeasures]] = {}
     for s in study.counted:
         for level in s.levels:
             cells.setdefault((s.condition, level.level), []).append(level)
     rows = []
     for condition in Condition:
-        for level in sorted(lv for c, lv in cells if c is condition):
-            got = cells[(condition, level)]
+        for level_no in sorted(lv for c, lv in cells if c is condition):
+            got = cells[(condition, level_no)]
             values = "".join(
                 f"<td class='num'>{mean_sd([float(getattr(x, key)) for x in got])}</td>"
                 for key, _ in OBJECTIVE_MEASURES
             )
             rows.append(
-                f"<tr><td>{LABELS[condition.value]}</td><td class='num'>{level}</td>"
+                f"<tr><td>{LABELS[condition.value]}</td><td class='num'>{level_no}</td>"
                 f"<td class='num'>{len(got)}</td>{values}</tr>"
             )
     header = ["Condition", "Level", "n", *(label for _, label in OBJECTIVE_MEASURES)]

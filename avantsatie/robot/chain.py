@@ -85,7 +85,7 @@ class Joint:
         limits = []
         for bound, value in (("min_rad", self.min_rad), ("max_rad", self.max_rad)):
             try:
-                number = float(value)  # type: ignore[arg-type]
+                number = float(value)
             except (TypeError, ValueError):
                 number = math.nan
             if isinstance(value, bool) or not math.isfinite(number):

@@ -29,7 +29,7 @@ import time
 from collections.abc import Awaitable, Callable, Sequence
 from concurrent.futures import Executor, ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -64,7 +64,7 @@ MAX_SOLVE_FAILURES = 25  # solves failing in a row (half a second at 50 Hz) befo
 class JointSink(Protocol):
     """Where the joint commands go: the servo bus (one sync write per call), or a test's recorder."""
 
-    async def write_goals(self, angles_rad: Sequence[float]) -> None: ...
+    async def write_goals(self, angles_rad: Sequence[float]) -> object: ...
 
 
 class Samples:
@@ -331,7 +331,7 @@ class Controller:
             loop = asyncio.get_running_loop()
             self._pending = loop.run_in_executor(self._executor, self._timed_solve, dict(mix), direction)
         if not self._pending.done():
-            budget = asyncio.ensure_future(self.clock.sleep_until(budget_deadline))
+            budget: asyncio.Future[Any] = asyncio.ensure_future(self.clock.sleep_until(budget_deadline))
             try:
                 await asyncio.wait({self._pending, budget}, return_when=asyncio.FIRST_COMPLETED)
             finally:

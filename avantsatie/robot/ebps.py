@@ -31,6 +31,7 @@ from avantsatie.errors import ConfigError
 from avantsatie.messages import Expression, Vec3
 from avantsatie.robot import Chain, Erik
 from avantsatie.robot import rotations as rot
+from avantsatie.robot.arrays import Floats
 from avantsatie.robot.expressions import Expressions
 
 logger = logging.getLogger(__name__)
@@ -167,7 +168,7 @@ def _on_posture_branch(chain: Chain, angles_rad: FloatArray, posture_rad: FloatA
 
 def build_table(
     solver: DirectionSolver,
-    postures: Mapping[Expression, Sequence[float]],
+    postures: Mapping[Expression, Floats],
     joints: Sequence[str],
     azimuths_deg: Sequence[float] = AZIMUTHS_DEG,
     elevations_deg: Sequence[float] = ELEVATIONS_DEG,
@@ -438,6 +439,7 @@ def _entry_cell(
                 f"{where}.{key}: {value!r} (expected a number of degrees from the table's {key}s)"
             )
             return None
+        assert isinstance(value, int | float)  # _is_number said so
         index = _index(grid, float(value))
         if index is None:
             problems.append(f"{where}.{key}: {value} is not on the grid (expected one of {grid})")

@@ -566,10 +566,10 @@ class Erik:
             break
         angles = best.angles
         if p.polish and goal.quat is not None and search:
-            polished, orientation, posture = self._polish(
+            polished, polished_orientation, polished_posture = self._polish(
                 angles, goal, best.errors[0], self._posture_error(angles, goal)
             )
-            offer(polished, orientation, posture)
+            offer(polished, polished_orientation, polished_posture)
             angles = best.angles
         (orientation_error, posture_error, error) = best.errors
         if not all(lo <= a <= hi for lo, a, hi in zip(self._lo, angles, self._hi, strict=True)):
@@ -1387,12 +1387,12 @@ class Erik:
             if pivot is None:
                 continue
             kept = 0  # the directions keeping joint k where it is span freedom − 1 dimensions
-            for v in own:
+            for other in own:
                 if kept >= freedom - 1:
                     break
-                if v is not None and v is not pivot:
-                    ratio = v[k] / pivot[k]
-                    edge = [a - ratio * b for a, b in zip(v, pivot, strict=True)]
+                if other is not None and other is not pivot:
+                    ratio = other[k] / pivot[k]
+                    edge = [a - ratio * b for a, b in zip(other, pivot, strict=True)]
                     if max(map(abs, edge)) > _NULL_TOLERANCE:
                         directions.append(edge)
                         kept += 1

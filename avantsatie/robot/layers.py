@@ -17,6 +17,7 @@ import numpy.typing as npt
 
 from avantsatie.config import BreathingConfig, NodConfig
 from avantsatie.messages import Expression
+from avantsatie.robot.arrays import Floats
 
 logger = logging.getLogger(__name__)
 
@@ -171,7 +172,7 @@ class Breathing:
 
     def __init__(
         self,
-        amplitudes_rad: Sequence[float],
+        amplitudes_rad: Floats,
         frequencies_hz: Sequence[float],
         seed: int,
         enabled: bool = True,

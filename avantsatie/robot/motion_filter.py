@@ -30,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from avantsatie.config import FilterConfig
+from avantsatie.robot.arrays import Floats
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -332,10 +333,10 @@ class MotionFilter:
     def __init__(
         self,
         params: FilterParams | Sequence[FilterParams],
-        min_rad: Sequence[float],
-        max_rad: Sequence[float],
+        min_rad: Floats,
+        max_rad: Floats,
         dt_s: float,
-        initial_rad: Sequence[float],
+        initial_rad: Floats,
     ) -> None:
         count = len(min_rad)
         if len(max_rad) != count or len(initial_rad) != count:
@@ -356,17 +357,17 @@ class MotionFilter:
     def from_config(
         cls,
         config: FilterConfig,
-        min_rad: Sequence[float],
-        max_rad: Sequence[float],
+        min_rad: Floats,
+        max_rad: Floats,
         rate_hz: float,
-        initial_rad: Sequence[float],
+        initial_rad: Floats,
     ) -> MotionFilter:
         return cls(FilterParams.from_config(config), min_rad, max_rad, 1.0 / rate_hz, initial_rad)
 
     def __len__(self) -> int:
         return len(self.joints)
 
-    def step(self, setpoint_rad: Sequence[float]) -> FloatArray:
+    def step(self, setpoint_rad: Floats) -> FloatArray:
         """One tick towards the set-points; returns the new joint positions."""
         if len(setpoint_rad) != len(self.joints):
             raise ValueError(
@@ -374,7 +375,7 @@ class MotionFilter:
             )
         return np.array([f.step(s) for f, s in zip(self.joints, setpoint_rad, strict=True)])
 
-    def reset(self, position_rad: Sequence[float]) -> None:
+    def reset(self, position_rad: Floats) -> None:
         for f, x in zip(self.joints, position_rad, strict=True):
             f.reset(x)
 
@@ -386,9 +387,7 @@ class MotionFilter:
     def velocity_rad_s(self) -> FloatArray:
         return np.array([f.velocity for f in self.joints])
 
-    def at_rest_on(
-        self, target_rad: Sequence[float], tolerance_rad: float, speed_rad_s: float = 1e-3
-    ) -> bool:
+    def at_rest_on(self, target_rad: Floats, tolerance_rad: float, speed_rad_s: float = 1e-3) -> bool:
         """Whether every joint is within `tolerance_rad` of its target and slower than `speed_rad_s`."""
         return all(
             abs(f.position - t) <= tolerance_rad and abs(f.velocity) <= speed_rad_s

@@ -21,6 +21,7 @@ from avantsatie.config import Condition, Config
 from avantsatie.messages import Expression
 from avantsatie.robot import Chain, Erik
 from avantsatie.robot import rotations as rot
+from avantsatie.robot.arrays import Floats
 from avantsatie.robot.ebps import EbpsTable, load_table, mirrored
 from avantsatie.robot.expressions import Expressions
 
@@ -36,7 +37,7 @@ class PostureSynthesizer(Protocol):
     def synthesize(self, mix: ExpressionMix, direction: Sequence[float]) -> FloatArray: ...
 
 
-def mixed_posture(postures: Mapping[Expression, Sequence[float]], mix: ExpressionMix) -> FloatArray:
+def mixed_posture(postures: Mapping[Expression, Floats], mix: ExpressionMix) -> FloatArray:
     """The weighted mix of the expression postures (joint angles): in plain floats (ERIK's posture, every
     tick), the same products and sums as on arrays."""
     total: list[float] | None = None
@@ -88,7 +89,7 @@ class ErikSynthesizer:
 
     condition = Condition.ERIK
 
-    def __init__(self, erik: Erik, postures: Mapping[Expression, Sequence[float]]) -> None:
+    def __init__(self, erik: Erik, postures: Mapping[Expression, Floats]) -> None:
         self.erik = erik
         self.postures = {e: np.asarray(p, dtype=np.float64) for e, p in postures.items()}
         self.branch = BranchKeeper(erik.chain)
@@ -103,7 +104,7 @@ class ControlSynthesizer:
 
     condition = Condition.CONTROL
 
-    def __init__(self, erik: Erik, neutral_rad: Sequence[float]) -> None:
+    def __init__(self, erik: Erik, neutral_rad: Floats) -> None:
         self.erik = erik
         self.neutral_rad = np.asarray(neutral_rad, dtype=np.float64)
         self.branch = BranchKeeper(erik.chain)

@@ -239,10 +239,11 @@ def _keyboard(
     area = c.band(top + marker_h, bottom)
     low, high = state.piano_range
     rect = fit_keyboard(area, low, high)
-    lit = {}
+    lit: dict[int, tuple[int, int, int]] = {}
     if lit_note is not None:
         pulse = 0.5 + 0.5 * math.sin(c.t_s * 2 * math.pi * 1.2)
-        lit[lit_note] = tuple(min(255, round(v * (0.9 + 0.1 * pulse))) for v in color)
+        r, g, b = (min(255, round(v * (0.9 + 0.1 * pulse))) for v in color)
+        lit[lit_note] = (r, g, b)
     keys = draw_piano(c.surface, rect, low, high, lit=lit)
     c.mark("piano", keys.bounds)
     if lit_note is not None and (lit_note in keys.white or lit_note in keys.black):

@@ -10,6 +10,7 @@ import logging
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from avantsatie.config import Config
 from avantsatie.messages import DeviceStatus, ScreenKind, ScreenState
@@ -41,7 +42,7 @@ def start_note(config: Config) -> int:
 def sample_states(config: Config, pieces: tuple[Piece, ...]) -> list[Sample]:
     """Every screen kind, a few guessing/replay variants on levels 1 and 2, and the overlays."""
     piano_range = (config.piano.lowest_midi, config.piano.highest_midi)
-    common = {"start_note": start_note(config), "piano_range": piano_range}
+    common: dict[str, Any] = {"start_note": start_note(config), "piano_range": piano_range}
     pages = config.game.instruction_pages
     samples = [Sample("01_start", ScreenState(ScreenKind.START, **common))]
     samples += [
@@ -52,7 +53,12 @@ def sample_states(config: Config, pieces: tuple[Piece, ...]) -> list[Sample]:
     ]
     n_levels = len(pieces)
     for level, piece in enumerate(pieces[:2], start=1):
-        inside = {**common, "level": level, "level_count": n_levels, "part_count": len(piece.parts)}
+        inside: dict[str, Any] = {
+            **common,
+            "level": level,
+            "level_count": n_levels,
+            "part_count": len(piece.parts),
+        }
         last_part = len(piece.parts)
         for part_no in sorted({1, last_part}):
             part = piece.parts[part_no - 1]

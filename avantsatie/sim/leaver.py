@@ -13,7 +13,7 @@ import math
 
 from avantsatie.clock import Clock
 from avantsatie.messages import HeadPose, ScreenKind, ScreenState, Vec3
-from avantsatie.sim.player import STEP_S, SimPlayer
+from avantsatie.sim.player import STEP_S, HintLearner, PlayerState, SimPlayer
 
 EXIT_ANGLE_RAD = math.radians(80)  # off the robot's forward axis: beyond any webcam's field of view
 EXIT_DISTANCE_M = 5.0
@@ -38,8 +38,17 @@ class Leaver:
         self.left = False
 
     @property
-    def state(self):
+    def state(self) -> PlayerState:
         return self.player.state
+
+    @property
+    def reads_robot(self) -> bool:
+        """Whether the wrapped player reads the robot's body (while it stays)."""
+        return self.player.reads_robot
+
+    @property
+    def learner(self) -> HintLearner:
+        return self.player.learner
 
     @property
     def steps(self) -> int:

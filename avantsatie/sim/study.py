@@ -249,8 +249,9 @@ async def simulate_session(
                 await clock.advance(period)
                 sensed.tick(controller)
                 for task in others:  # a failing robot task fails the session, as it fails the app
-                    if task.done() and not task.cancelled() and task.exception() is not None:
-                        raise task.exception()  # type: ignore[misc]
+                    failure = task.exception() if task.done() and not task.cancelled() else None
+                    if failure is not None:
+                        raise failure
         finally:
             for task in others:
                 task.cancel()
@@ -298,7 +299,7 @@ class _Job:
         return participant_id(self.condition, self.index)
 
 
-class VirtualTimeSelector(selectors.DefaultSelector):  # type: ignore[misc,valid-type]
+class VirtualTimeSelector(selectors.DefaultSelector):
     """The selector of a session's event loop: no system call when the loop asks without waiting.
 
     The loop polls its selector with a zero timeout whenever callbacks are ready, which in virtual
@@ -310,7 +311,7 @@ class VirtualTimeSelector(selectors.DefaultSelector):  # type: ignore[misc,valid
     def select(self, timeout: float | None = None) -> list[tuple[selectors.SelectorKey, int]]:
         if timeout is not None and timeout <= 0:
             return []
-        return super().select(timeout)  # type: ignore[no-any-return]
+        return super().select(timeout)
 
 
 class VirtualTimeLoop(asyncio.SelectorEventLoop):

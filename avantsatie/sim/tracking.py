@@ -23,7 +23,7 @@ from __future__ import annotations
 import asyncio
 import math
 import statistics
-from collections.abc import Coroutine, Sequence
+from collections.abc import Coroutine
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,6 +35,7 @@ from avantsatie.devices.camera.sim import SimCamera
 from avantsatie.devices.camera.tracker import FaceTracking
 from avantsatie.messages import BodyMotion, FaceTarget, NoteEvent, RobotIntent, ScreenKind, Vec3
 from avantsatie.music.scores import Piece
+from avantsatie.robot.arrays import Floats
 from avantsatie.robot.chain import Chain
 from avantsatie.robot.controller import Controller
 from avantsatie.robot.player_estimate import PlayerEstimate
@@ -245,11 +246,11 @@ class Score:
 
 
 class _NullSink:
-    async def write_goals(self, angles_rad: Sequence[float]) -> None:
+    async def write_goals(self, angles_rad: Floats) -> None:
         return None
 
 
-def _error_deg(chain: Chain, angles_rad: Sequence[float], eyes_m: Vec3) -> float:
+def _error_deg(chain: Chain, angles_rad: Floats, eyes_m: Vec3) -> float:
     pose = chain.forward(np.asarray(angles_rad, dtype=float))
     to_eyes = np.subtract(eyes_m, pose.positions_m[-1])
     cos = float(np.dot(pose.effector_direction, to_eyes / np.linalg.norm(to_eyes)))

@@ -26,6 +26,7 @@ import io
 import os
 import random
 from collections.abc import Iterator, Sequence
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import IO
@@ -154,7 +155,7 @@ class Counts:
     by_status: dict[str, int]
 
 
-def count(rows: Sequence[Row], live: set[str] = frozenset()) -> Counts:  # type: ignore[assignment]
+def count(rows: Sequence[Row], live: AbstractSet[str] = frozenset()) -> Counts:
     """What is done, running (claimed by a live process: `live`), interrupted and left."""
     by: dict[str, int] = {s.value: 0 for s in Status}
     running = interrupted = 0

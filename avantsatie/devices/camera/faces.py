@@ -20,6 +20,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -183,7 +184,7 @@ class FaceDetector:
             small = grey
         sx, sy = small.shape[1] / width, small.shape[0] / height
         min_side = max(self.window_px, math.floor(min_px * sx))
-        kwargs: dict[str, object] = {"minSize": (min_side, min_side)}
+        kwargs: dict[str, Any] = {"minSize": (min_side, min_side)}
         if max_px is not None:
             max_side = max(min_side, math.ceil(max_px * sx))
             kwargs["maxSize"] = (max_side, max_side)

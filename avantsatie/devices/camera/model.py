@@ -67,7 +67,7 @@ class CameraModel:
             horizontal_fov_rad=math.radians(config.horizontal_fov_deg),
         )
 
-    def to_camera(self, points_m: np.ndarray) -> np.ndarray:
+    def to_camera(self, points_m: Vec3 | np.ndarray) -> np.ndarray:
         """Robot-frame points (..., 3) in camera coordinates (x right, y down, z along the lens)."""
         return (np.asarray(points_m, dtype=float) - np.asarray(self.position_m)) @ self.rotation.T
 

@@ -17,7 +17,8 @@ SIM_BACKEND = "avantsatie.devices.piano.sim"
 
 def mido_backend(backend: Backend | str) -> mido.Backend:
     """The mido backend for a config backend name, or a module path (tests)."""
-    name = {Backend.REAL: REAL_BACKEND, Backend.SIM: SIM_BACKEND}.get(backend, str(backend))  # type: ignore[call-overload]
+    names: dict[Backend | str, str] = {Backend.REAL: REAL_BACKEND, Backend.SIM: SIM_BACKEND}
+    name = names.get(backend, str(backend))
     return mido.Backend(name, load=True, use_environ=False)
 
 

@@ -45,7 +45,7 @@ from avantsatie.config import FilterConfig, JointConfig, ServosConfig
 from avantsatie.devices.servos import adelino_protocol as ap
 from avantsatie.devices.servos.adelino_calibration import JointCalibration
 from avantsatie.devices.servos.adelino_protocol import CorruptFrame, FrameParser, StateFrame, Widths
-from avantsatie.devices.servos.serial_link import Closeable, SerialLink, close_port, connect
+from avantsatie.devices.servos.serial_link import SerialLink, SimulatedPeer, close_port, connect
 from avantsatie.errors import ConfigError, DeviceError
 from avantsatie.robot.motion_filter import MotionFilter
 
@@ -169,7 +169,7 @@ class AdelinoBoard:
         clock: Clock,
         port: str,
         *,
-        peer: Closeable | None = None,
+        peer: SimulatedPeer | None = None,
         on_offline: Callable[[str], None] | None = None,
         park_filter: FilterConfig | None = None,
         control_rate_hz: float = 50.0,
@@ -439,6 +439,28 @@ class AdelinoBoard:
         if self._supervisor is not None:
             await asyncio.shield(self._supervisor)
 
+    async def check(self) -> dict[int, str]:
+        """Between sessions: a fresh state frame within `silence_s` answers for every channel (hobby servos
+        report nothing of their own: the board's echo is all there is); otherwise every channel, with why."""
+        if not self.online or self._link is None or not self._link.alive:
+            reason = self.offline_reason or f"serial port {self.port} is not usable"
+            return dict.fromkeys(self.servo_ids, reason)
+        heard = self._last_state_clock
+        waited = 0.0
+        step_s = ap.STATE_PERIOD_S / 2
+        while self._last_state_clock <= heard and waited <= self._config.silence_s:
+            await self._clock.sleep(step_s)
+            waited += step_s
+        if self._last_state_clock <= heard:
+            return dict.fromkeys(
+                self.servo_ids, f"the board sent no state frame for {self._config.silence_s * 1000:.0f} ms"
+            )
+        return {}
+
+    async def take_offline(self, reason: str) -> None:
+        """A fault outside the board (the posture solver keeps failing): offline as a link fault is."""
+        await self._go_offline(reason)
+
     async def _go_offline(self, reason: str) -> None:
         """Stop obeying the controller, walk the joints to the watchdog's pose, stop sending, say so."""
         if not self.online:
@@ -491,16 +513,22 @@ class AdelinoBoard:
 
     # --- the end ---------------------------------------------------------------------------------
 
-    def torque_off_now(self) -> None:
+    def torque_off_now(self) -> tuple[int, ...]:
         """Last resort for a forced exit: hold the last pose with the watchdog off, written synchronously,
-        so the board neither snaps to 1500 µs nor waits for frames that will not come."""
+        so the board neither snaps to 1500 µs nor waits for frames that will not come. Hobby servos confirm
+        nothing: the channels not confirmed are none when the frame was written, all when it could not be."""
         if self._closed or self._link is None or self._widths is None:
-            return
+            return ()
         self.online = False  # no frame after this one may re-enable the watchdog
         self._stop_keepalive.set()
         if self._supervisor is not None:
             self._supervisor.cancel()
-        self._link.send_now(ap.joint_command(self._widths, disable_watchdog=True) * HOLD_COPIES)
+        try:
+            self._link.send_now(ap.joint_command(self._widths, disable_watchdog=True) * HOLD_COPIES)
+        except OSError as err:
+            logger.error("%s: the hold frame could not be written: %s", self.port, err)
+            self.torque_off_unconfirmed = self.servo_ids
+        return self.torque_off_unconfirmed
 
     async def close(self) -> None:
         """End safely (bounded time), then close the port; idempotent.

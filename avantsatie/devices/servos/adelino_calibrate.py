@@ -99,12 +99,15 @@ class CalibrationSession:
             scale = abs(offset) / QUARTER_TURN_RAD
             inverted = (offset < 0) if key == "p" else (offset > 0)
             field = "pwm_per_rad_pos" if key == "p" else "pwm_per_rad_neg"
-            changed = replace(draft, inverted=inverted, **{field: round(scale, 1)})
+            if key == "p":
+                changed = replace(draft, inverted=inverted, pwm_per_rad_pos=round(scale, 1))
+            else:
+                changed = replace(draft, inverted=inverted, pwm_per_rad_neg=round(scale, 1))
             return self._set(j, changed, f"J{j + 1} {field} = {scale:.1f} µs/rad, inverted = {inverted}")
         if key in ("l", "u"):
             angle = round(draft.to_rad(pulse), 4)
             field = "min_rad" if key == "l" else "max_rad"
-            changed = replace(draft, **{field: angle})
+            changed = replace(draft, min_rad=angle) if key == "l" else replace(draft, max_rad=angle)
             if changed.min_rad >= changed.max_rad:
                 return (
                     f"J{j + 1}: {field} {angle} rad would not leave min_rad below max_rad (jog the other way)"
@@ -203,7 +206,7 @@ async def _terminal_keys() -> AsyncIterator[str]:
 
 def add_servos_parser(
     sub: argparse._SubParsersAction, add_config: Callable[[argparse.ArgumentParser], None]
-) -> None:  # type: ignore[type-arg]
+) -> None:
     servos = sub.add_parser(
         "servos",
         help="the servos: `servos calibrate` jogs the Adelino's joints and writes their calibration",

@@ -51,7 +51,7 @@ from avantsatie.devices.servos.dynamixel import (
     sync_write_packet,
     write_packet,
 )
-from avantsatie.devices.servos.serial_link import Closeable, SerialLink, close_port, connect
+from avantsatie.devices.servos.serial_link import SerialLink, SimulatedPeer, close_port, connect
 from avantsatie.errors import ConfigError, DeviceError, ProtocolError
 
 logger = logging.getLogger(__name__)
@@ -219,8 +219,10 @@ def servo_plan(
     problems = ct.servo_problems(servos, joints)
     if problems:
         raise ConfigError([f"{where}: {what}" for where, what in problems])
-    mappings = tuple(JointTicks.from_config(s, j) for s, j in zip(servos.joints, joints, strict=True))
-    return mappings, tuple(ct.servo_model(s.model) for s in servos.joints)
+    mappings = tuple(
+        JointTicks.from_config(s, j) for s, j in zip(servos.dynamixel_joints, joints, strict=True)
+    )
+    return mappings, tuple(ct.servo_model(s.model) for s in servos.dynamixel_joints)
 
 
 def _blocking_torque_off(
@@ -285,13 +287,13 @@ class ServoBus:
         port: str,
         link: _SerialLink,
         *,
-        peer: Closeable | None = None,
+        peer: SimulatedPeer | None = None,
         on_offline: Callable[[str], None] | None = None,
     ) -> None:
         self.joints, self.models = servo_plan(servos, joints)
         self.port = port
         self.baud = servos.baud
-        self.servo_ids = tuple(s.id for s in servos.joints)
+        self.servo_ids = tuple(s.id for s in servos.dynamixel_joints)
         self.peer = peer  # what sits at the other end, when the bus owns it (the factory's simulated servos)
         self.online = False
         self.offline_reason: str | None = None
@@ -612,6 +614,18 @@ class ServoBus:
         except _NoReply as err:
             raise DeviceError(DEVICE, f"{self._name(servo_id)} on {self.port}: {err.reason}") from None
         return decode_ping(status)
+
+    async def check(self) -> dict[int, str]:
+        """Between sessions: ping every servo; the ids that did not answer, each with why."""
+        if not self.online:
+            return dict.fromkeys(self.servo_ids, self.offline_reason or "the bus is offline")
+        missing: dict[int, str] = {}
+        for servo_id in self.servo_ids:
+            try:
+                await self.ping(servo_id)
+            except DeviceError as err:
+                missing[servo_id] = str(err)
+        return missing
 
     async def write_goals(self, angles_rad: Sequence[float]) -> tuple[float, ...]:
         """One sync write of every goal position, clamped to the joint limits; returns the angles commanded.

@@ -322,7 +322,7 @@ def servo_problems(servos: ServosConfig, joints: Sequence[JointConfig]) -> list[
         ]
     problems: list[tuple[str, str]] = []
     first_index: dict[int, int] = {}
-    for index, (servo, joint) in enumerate(zip(servos.joints, joints, strict=True)):
+    for index, (servo, joint) in enumerate(zip(servos.dynamixel_joints, joints, strict=True)):
         where = f"servos.joints[{index}]"
         if servo.id in first_index:
             problems.append(

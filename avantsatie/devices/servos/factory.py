@@ -3,33 +3,47 @@ board; `servos.backend` the real port, or the simulated twin on a pty driven by 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from typing import Protocol
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, ClassVar, Protocol
 
 from avantsatie.clock import Clock
 from avantsatie.config import Backend, FilterConfig, JointConfig, ServosConfig
-from avantsatie.devices.servos.adelino_board import AdelinoBoard, BoardFaults, board_plan, open_board_link
+from avantsatie.devices.servos.adelino_board import AdelinoBoard, board_plan, open_board_link
 from avantsatie.devices.servos.adelino_sim import SimAdelinoBoard
-from avantsatie.devices.servos.bus import ServoBus, ServoFaults, open_link, servo_plan
+from avantsatie.devices.servos.bus import ServoBus, open_link, servo_plan
+from avantsatie.devices.servos.serial_link import SimulatedPeer
 from avantsatie.devices.servos.sim import SimServoBus
 from avantsatie.errors import ConfigError
 
 
+class FaultCounts(Protocol):
+    """One device's fault counters (`ServoFaults` per servo, `BoardFaults` for the board): a frozen dataclass
+    whose `serious` faults are those a technician should hear of."""
+
+    __dataclass_fields__: ClassVar[dict[str, Any]]
+
+    @property
+    def serious(self) -> int: ...
+
+
 class ServoDriver(Protocol):
-    """What the controller, the rig and the app use of a servo driver (`ServoBus`, `AdelinoBoard`)."""
+    """Everything the controller, the rig and the app use of a servo driver; `ServoBus` and `AdelinoBoard`
+    both satisfy it (`open_servo_bus` returns either as one, so mypy checks both)."""
 
     port: str
     baud: int
     servo_ids: tuple[int, ...]
-    peer: object | None
     online: bool
     torque_off_unconfirmed: tuple[int, ...]
+
+    @property
+    def peer(self) -> SimulatedPeer | None: ...
 
     @property
     def present_rad(self) -> tuple[float, ...]: ...
 
     @property
-    def faults(self) -> dict[int, ServoFaults] | dict[int, BoardFaults]: ...
+    def faults(self) -> Mapping[int, FaultCounts]: ...
 
     async def start(self) -> None: ...
 
@@ -37,7 +51,18 @@ class ServoDriver(Protocol):
 
     async def run_status_polls(self) -> None: ...
 
-    def torque_off_now(self) -> None: ...
+    async def check(self) -> dict[int, str]:
+        """Between sessions: the servo ids that did not answer, each with why (empty: all answered)."""
+        ...
+
+    async def take_offline(self, reason: str) -> None:
+        """A fault outside the device (the posture solver keeps failing): stop the robot as a device fault
+        does (safe pose, `on_offline`)."""
+        ...
+
+    def torque_off_now(self) -> tuple[int, ...]:
+        """Forced exit: safe at once, synchronously; the ids whose safe state was not confirmed."""
+        ...
 
     async def close(self) -> None: ...
 
@@ -51,7 +76,7 @@ async def open_servo_bus(
     on_offline: Callable[[str], None] | None = None,
     sim_start_rad: Sequence[float] | None = None,
     park_filter: FilterConfig | None = None,
-) -> ServoBus | AdelinoBoard:
+) -> ServoDriver:
     """Open the servo driver (not started: call `start()`).
 
     `port` selects the real port whatever `servos.backend` says (`run --servo-port`). Without it, backend

@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import asyncio
 import logging
+from collections.abc import Sequence
 from typing import Protocol, TypeVar
 
 import serial
 import serial_asyncio
 
+from avantsatie.devices.servos.goal_log import GoalRow
 from avantsatie.errors import DeviceError
 
 logger = logging.getLogger(__name__)
@@ -23,8 +25,12 @@ logger = logging.getLogger(__name__)
 CLOSE_TIMEOUT_S = 1.0  # wall seconds a port may take to close before it is aborted
 
 
-class Closeable(Protocol):
-    """Something a driver owns and closes after its port (the simulated device at the other end)."""
+class SimulatedPeer(Protocol):
+    """The simulated device at the other end of a driver's pty, which the driver owns: what it received (the
+    goal log), and its end (closed after the port)."""
+
+    @property
+    def goal_log(self) -> Sequence[GoalRow]: ...
 
     def close(self) -> None: ...
 
@@ -90,7 +96,7 @@ async def connect(link: Link, baud: int, device: str) -> Link:
     return link
 
 
-async def close_port(link: SerialLink | None, peer: Closeable | None, device: str, port: str) -> None:
+async def close_port(link: SerialLink | None, peer: SimulatedPeer | None, device: str, port: str) -> None:
     """Close the port (within CLOSE_TIMEOUT_S, then aborted), then the device the driver owns, if any."""
     try:
         if link is not None:

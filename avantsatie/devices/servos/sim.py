@@ -505,7 +505,7 @@ class SimServoBus:
         step_s: float = STEP_S,
     ) -> SimServoBus:
         """One simulated servo per configured joint, resting at `start_rad` (default 0, within the limits)."""
-        mapping = [JointTicks.from_config(s, j) for s, j in zip(servos.joints, joints, strict=True)]
+        mapping = [JointTicks.from_config(s, j) for s, j in zip(servos.dynamixel_joints, joints, strict=True)]
         angles = list(start_rad) if start_rad is not None else [0.0] * len(mapping)
         now = clock.now()
         sims = [
@@ -518,7 +518,7 @@ class SimServoBus:
                 now_s=now,
                 step_s=step_s,
             )
-            for servo, joint, angle in zip(servos.joints, mapping, angles, strict=True)
+            for servo, joint, angle in zip(servos.dynamixel_joints, mapping, angles, strict=True)
         ]
         return cls(sims, clock)
 
@@ -611,8 +611,8 @@ class SimServoBus:
             targets = sorted((s for s in self.servos if s.hears()), key=lambda s: s.servo_id)
             if instruction == Instruction.PING:
                 return [reply for s in targets if (reply := self._one(s, packet)) is not None]
-            for servo in targets:
-                self._one(servo, packet)  # broadcast write / reboot: executed, never answered
+            for target in targets:
+                self._one(target, packet)  # broadcast write / reboot: executed, never answered
             return []
         servo = self._find(packet.servo_id)
         if servo is None or not servo.hears():
