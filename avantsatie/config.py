@@ -416,8 +416,6 @@ class AdelinoBoardConfig(Model):
     keepalive_s: Annotated[float, Field(gt=0, lt=0.5)] = 0.1
     led_matrix: bool = False
     led_brightness: Annotated[int, Field(ge=0, le=255)] = 24
-    # After the link is lost: how often the port is tried again (it comes back within the session).
-    reconnect_s: Annotated[float, Field(gt=0, le=60)] = 0.5
     sim: AdelinoTwinConfig = AdelinoTwinConfig()
 
 
@@ -430,6 +428,9 @@ class ServosConfig(Model):
     retries: Annotated[int, Field(ge=0, le=10)] = 2
     max_consecutive_failures: Annotated[int, Field(ge=1)] = 5
     status_rate_hz: PositiveFloat = 4.0
+    # After the robot went offline on a lost link (a pulled cable, servos or board without power): how
+    # often the device is tried again; it comes back within the session, through the motion filter.
+    reconnect_s: Annotated[float, Field(gt=0, le=60)] = 0.5
     sim_speed_deg_s: PositiveFloat = 330.0
     profile_velocity_deg_s: PositiveFloat = 300.0
     profile_acceleration_deg_s2: PositiveFloat = 3000.0

@@ -13,7 +13,7 @@ from collections.abc import Callable
 import pytest
 
 from avantsatie.clock import ManualClock, MonotonicClock
-from avantsatie.config import DEFAULT_CONFIG, Config, load_config
+from avantsatie.config import DEFAULT_CONFIG, AdelinoTwinConfig, Config, load_config
 from avantsatie.devices.servos import adelino_protocol as ap
 from avantsatie.devices.servos.adelino_board import EXPRESSION_COLOURS, AdelinoBoard, open_board_link
 from avantsatie.devices.servos.adelino_calibration import calibrations
@@ -25,9 +25,14 @@ CONFIG = load_config(DEFAULT_CONFIG.with_name("adelino.toml"))
 PERIOD_S = 0.02
 
 
-def config_with(**adelino: object) -> Config:
-    servos = CONFIG.servos.model_copy(update={"adelino": CONFIG.servos.adelino.model_copy(update=adelino)})
-    return CONFIG.model_copy(update={"servos": servos})
+def config_with(config: Config = CONFIG, **adelino: object) -> Config:
+    servos = config.servos.model_copy(update={"adelino": config.servos.adelino.model_copy(update=adelino)})
+    return config.model_copy(update={"servos": servos})
+
+
+# A board whose reset on open is disabled (the 10 µF trick): it holds the pose it was left in (the tests of
+# that pose); every other test meets the Uno as it comes, resetting on open.
+NO_RESET = config_with(sim=AdelinoTwinConfig(reset_on_open=False, stale_frame=False))
 
 
 async def open_board(
@@ -59,7 +64,7 @@ async def started(
 async def test_start_takes_the_boards_pose_and_goals_reach_the_servos_as_calibrated_pulses() -> None:
     clock = ManualClock()
     start = [0.2, -0.3, 0.1, 0.0, 0.4]
-    board, sim = await started(clock, sim_start_rad=start)
+    board, sim = await started(clock, NO_RESET, sim_start_rad=start)
     async with board:
         assert board.online and board.baud == 115200
         assert board.present_rad == pytest.approx(start, abs=0.003)  # the echo, not a measurement
@@ -80,7 +85,7 @@ async def test_start_takes_the_boards_pose_and_goals_reach_the_servos_as_calibra
 
 async def test_the_keepalive_holds_the_pose_so_the_watchdog_never_trips_while_running() -> None:
     clock = ManualClock()
-    board, sim = await started(clock, sim_start_rad=[0.3, 0.0, 0.0, 0.0, 0.0])
+    board, sim = await started(clock, NO_RESET, sim_start_rad=[0.3, 0.0, 0.0, 0.0, 0.0])
     async with board:
         await run_for(clock, 2.0)  # no controller frame at all since start
         assert sim.watchdog_trips == 0 and sim.commands >= 2.0 / 0.1 - 2
@@ -90,45 +95,47 @@ async def test_the_keepalive_holds_the_pose_so_the_watchdog_never_trips_while_ru
         assert sim.watchdog_trips == 0 and board.faults[0].keepalives > 20
 
 
-async def test_a_silent_board_takes_the_robot_offline_parked_at_the_watchdog_pose() -> None:
+async def test_a_silent_board_takes_the_robot_offline_and_is_sent_nothing_more() -> None:
     clock = ManualClock()
     reasons: list[str] = []
     board, sim = await started(clock, config_with(silence_s=0.05), offline=reasons.append)
     async with board:
         await board.write_goals([0.8, 0.6, -0.7, 0.3, 0.5])
         await run_for(clock, 1.0)
-        before = len(sim.goal_log) - 1  # the controller's pose (its own jump here is the test's, not a park)
         sim.silent = True
         await run_for(clock, 0.1)
         await asyncio.sleep(0.08)  # wall time too: a silence must be real, not a stalled loop
         await run_for(clock, 0.1)
         assert not board.online and reasons and "silent" in reasons[0]
-        await run_for(clock, 4.0)
+        frames = sim.commands  # it may be in its bootloader: frames from the last pose would drag it back
+        await run_for(clock, 1.0)
+        assert sim.commands == frames
+        assert await board.write_goals([0.0] * 5) and sim.commands == frames
+
+
+async def test_a_wrong_echo_takes_the_robot_offline_parked_at_the_watchdog_pose() -> None:
+    clock = ManualClock()
+    reasons: list[str] = []
+    board, sim = await started(clock, config_with(echo_timeout_s=0.05), offline=reasons.append)
+    async with board:
+        await board.write_goals([0.8, 0.6, -0.7, 0.3, 0.5])
+        await run_for(clock, 1.0)
+        assert board.online
+        before = len(sim.goal_log) - 1  # the controller's pose (its own jump here is the test's, not a park)
+        sim.wrong_echo = True
+        await run_for(clock, 0.1)
+        await asyncio.sleep(0.08)
+        await run_for(clock, 0.1)
+        assert not board.online and "echo is wrong" in reasons[0] and board.faults[0].wrong_echoes > 0
+        await run_for(clock, 4.0)  # the park towards 1500 µs runs on the clock
         widths = [f.widths_us for f in list(sim.goal_log)[before:]]
         assert len(widths) > 10 and widths[-1] == (1500,) * 5  # parked where the watchdog will hold it…
         steps = [max(abs(a - b) for a, b in zip(w, v, strict=True)) for w, v in itertools.pairwise(widths)]
         assert max(steps) < 40  # …through the motion filter, never a jump (≈ 3.6° per frame at most)
         frames = sim.commands
         await run_for(clock, 1.0)
-        assert sim.commands == frames  # then no more frames
-        assert await board.write_goals([0.0] * 5) and sim.commands == frames
-
-
-async def test_a_wrong_echo_takes_the_robot_offline() -> None:
-    clock = ManualClock()
-    reasons: list[str] = []
-    board, sim = await started(clock, config_with(echo_timeout_s=0.05), offline=reasons.append)
-    async with board:
-        await board.write_goals([0.1] * 5)
-        await run_for(clock, 0.2)
-        assert board.online
-        sim.wrong_echo = True
-        await run_for(clock, 0.1)
-        await asyncio.sleep(0.08)
-        await run_for(clock, 0.1)
-        assert not board.online and "echo is wrong" in reasons[0] and board.faults[0].wrong_echoes > 0
-        await run_for(clock, 3.0)  # the park towards 1500 µs runs on the clock; close() waits for it
-        assert sim.target_us == [1500] * 5
+        assert sim.commands == frames and not board.online  # then no more frames; it is not woken
+        assert len(reasons) == 1
 
 
 async def test_start_fails_clearly_when_the_board_says_nothing() -> None:
@@ -140,8 +147,12 @@ async def test_start_fails_clearly_when_the_board_says_nothing() -> None:
     board = AdelinoBoard(config.servos, config.robot.joints, clock, sim.port_name, peer=sim)
     board.attach(await open_board_link(sim.port_name, config.servos.baud, board.receive))
     async with board:
+        task = asyncio.ensure_future(board.start())
+        while not task.done():
+            await run_for(clock, PERIOD_S)
+            await asyncio.sleep(0.005)  # wall time too: the timeout is the shorter of clock and wall
         with pytest.raises(DeviceError, match="no state frame from the board") as err:
-            await board.start()
+            await task
         assert "115200 baud" in str(err.value) and sim.commands == 0  # nothing was sent, nothing moved
 
 

@@ -1,36 +1,47 @@
 """The real Adelino: the author's Arduino board and five hobby servos over its serial protocol.
 
     board = await open_servo_bus(config.servos, config.robot.joints, clock)   # protocol = "adelino"
-    await board.start()                  # waits for the board's state frames (the Uno resets on open)
+    await board.start()                  # waits out the Uno's reset: ready on a run of fresh state frames
     await board.write_goals(angles_rad)  # one joint command per controller tick, within the calibration
     await board.close()                  # hold the last pose with the watchdog off, close the port
 
 The same surface as the Dynamixel `ServoBus`, so the controller, the rig and the app drive either.
 What differs, because hobby servos differ:
 
+- **First contact.** Opening the port resets the Uno (DTR): ~1.8 s of silence (bootloader, the sketch's
+  LED self-test), and a state frame from before the reset may still arrive right after the open. So
+  the board is ready only on a run of `READY_FRAMES` state frames each within `silence_s` of the one
+  before — a lone stale frame followed by the boot's silence is not one — and the link check starts
+  only then: no silence alarm while it boots, nothing sent that the bootloader would swallow.
 - **No position feedback.** The board's state frames (every 20 ms) echo the widths it is *commanding*.
   `present_rad` is that echo converted through the calibration: where the servos were told to be, not
   where they are. At start it is the pose the board holds (1500 µs after a reset, or our last pose).
 - **The link check is the echo.** No state frame for `silence_s`, or no echo of a width we sent for
-  `echo_timeout_s`, takes the robot offline — parked, frames stopped, `on_offline(reason)` — like a bus
-  failure; the game goes on.
+  `echo_timeout_s`, takes the robot offline — frames stopped, `on_offline(reason)` — like a bus
+  failure; the game goes on. A board that went silent (a brown-out reboot) or a port that vanished (a
+  pulled cable) is tried again every `servos.reconnect_s`: once it sends its run of frames it is back
+  online within the session, its goals walked through the motion filter from the pose it holds (1500 µs
+  after a reboot) until they meet the controller's (driver_base.py).
 - **Never a watchdog snap.** From `start()` a keep-alive re-sends the last frame after `keepalive_s`
   without one, so the board's 500 ms watchdog never trips while the program runs, whatever the loop
-  is doing. Going offline, the board is walked through the motion filter to the pose its watchdog holds
-  (1500 µs on every joint) before the frames stop, so the watchdog takes over without a jump. At a normal
+  is doing. Going offline on a wrong echo (the board hears us), it is walked through the motion filter to
+  the pose its watchdog holds (1500 µs on every joint) before the frames stop, so the watchdog takes over
+  without a jump; a silent board is sent nothing (it may be rebooting: frames from the last pose would
+  drag a board that restarted at 1500 µs back out of it). At a normal
   end the controller has parked the robot at rest; the last frame disables the watchdog, so the board
   keeps holding exactly that pose. Hobby servos cannot go limp: `torque_off_unconfirmed` stays empty
   because there is no torque to turn off — the servos hold until their 6 V supply is switched off.
 - **The face.** With `servos.adelino.led_matrix = true` the 8 × 4 LED matrix shows one calm colour per
-  expression (`show_expression`); off by default, because every LED update detaches the servos for the
-  ~1 ms the WS2812B needs.
+  expression (`show_expression`), one frame per change of face. Off by default: while the firmware shows
+  the LEDs its interrupts are off (~1 ms for 32 pixels) and its UART keeps only 3 bytes, so nothing is
+  sent from the LED frame's write until it has crossed the wire and been shown (`led_quiet_s`); a joint
+  frame due meanwhile goes out when that window ends.
 """
 
 from __future__ import annotations
 
 import asyncio
 import collections
-import dataclasses
 import logging
 import math
 import threading
@@ -45,7 +56,8 @@ from avantsatie.config import FilterConfig, JointConfig, ServosConfig
 from avantsatie.devices.servos import adelino_protocol as ap
 from avantsatie.devices.servos.adelino_calibration import JointCalibration
 from avantsatie.devices.servos.adelino_protocol import CorruptFrame, FrameParser, StateFrame, Widths
-from avantsatie.devices.servos.serial_link import SerialLink, SimulatedPeer, close_port, connect
+from avantsatie.devices.servos.driver_base import ServoDriverBase
+from avantsatie.devices.servos.serial_link import SerialLink, SimulatedPeer, connect
 from avantsatie.errors import ConfigError, DeviceError
 from avantsatie.robot.motion_filter import MotionFilter
 
@@ -57,6 +69,20 @@ HOLD_COPIES = 3  # the last frame is sent this many times: there is no acknowled
 _GRACE_TURNS = 4  # loop turns the port's reader gets before a silence or a wrong echo is judged
 PARK_TIMEOUT_S = 5.0  # game seconds for the offline park before the frames stop anyway
 PARK_TOLERANCE_RAD = math.radians(0.3)
+READY_FRAMES = 3  # state frames in a row, each within silence_s of the last: the board is up
+WS2812_SHOW_S = ap.LED_MATRIX_PIXELS * 30e-6  # the firmware's show(): 30 µs per pixel, interrupts off
+LED_MARGIN_S = 0.002  # on top of the wire and the show: the servos' detach and re-attach, the USB's jitter
+
+
+def wire_s(n_bytes: int, baud: int) -> float:
+    """Seconds `n_bytes` take on the wire (8N1: ten bit times each)."""
+    return n_bytes * 10 / baud
+
+
+def led_quiet_s(frame_bytes: int, baud: int) -> float:
+    """How long after writing an LED frame nothing else may be sent: a joint frame still ahead of it on the
+    wire, the LED frame itself, the show with the interrupts off, and a margin."""
+    return wire_s(ap.COMMAND_SIZE + frame_bytes, baud) + WS2812_SHOW_S + LED_MARGIN_S
 
 # A calm light per expression (RGB), dimmed by `led_brightness`.
 EXPRESSION_COLOURS: dict[str, tuple[int, int, int]] = {
@@ -95,6 +121,10 @@ class _BoardLink(SerialLink):
         for item in self._parser.feed(data):
             if isinstance(item, (StateFrame, CorruptFrame)):
                 self._on_frame(item)
+
+    def reset_parser(self) -> None:
+        """Forget a half-received frame (the board restarted: what came before is not its continuation)."""
+        self._parser = FrameParser()
 
     def send(self, data: bytes) -> bool:
         """Write now, from the loop or the keep-alive thread (one lock: frames never interleave).
@@ -159,8 +189,10 @@ def board_plan(servos: ServosConfig, joints: Sequence[JointConfig]) -> tuple[Joi
     return tuple(out)
 
 
-class AdelinoBoard:
+class AdelinoBoard(ServoDriverBase[BoardFaults]):
     """The Adelino board on one serial port. Build it with `open_servo_bus` (protocol = "adelino")."""
+
+    DEVICE = DEVICE
 
     def __init__(
         self,
@@ -171,28 +203,38 @@ class AdelinoBoard:
         *,
         peer: SimulatedPeer | None = None,
         on_offline: Callable[[str], None] | None = None,
+        on_online: Callable[[str], None] | None = None,
         park_filter: FilterConfig | None = None,
         control_rate_hz: float = 50.0,
     ) -> None:
-        self.joints = board_plan(servos, joints)
-        self.port = port
+        plan = board_plan(servos, joints)
+        super().__init__(
+            clock,
+            port,
+            (0,),
+            BoardFaults,
+            min_rad=[j.min_rad for j in plan],
+            max_rad=[j.max_rad for j in plan],
+            motion_filter=park_filter,
+            control_rate_hz=control_rate_hz,
+            reconnect_s=servos.reconnect_s,
+            on_offline=on_offline,
+            on_online=on_online,
+        )
+        self.joints = plan
         self.baud = servos.baud
         self.servo_ids = tuple(range(1, ap.JOINTS + 1))  # the board's channels J1..J5
-        self.peer = peer  # the simulated board, when the factory started one
-        self.online = False
-        self.offline_reason: str | None = None
-        self.offline_event = asyncio.Event()
+        self._peer = peer  # the simulated board, when the factory started one
         self.torque_off_unconfirmed: tuple[int, ...] = ()  # hobby servos have no torque to turn off
         self.goal_rad: tuple[float, ...] = ()
         self.frames_sent = 0
+        self.led_frames_sent = 0
+        self.deferred_frames = 0  # joint frames held back until an LED show was over
         self.last_state: StateFrame | None = None
         self._config = servos.adelino
-        self._clock = clock
-        self._on_offline = on_offline
         self._park_filter = park_filter or FilterConfig()
         self._period_s = 1.0 / control_rate_hz
         self._link: _BoardLink | None = None
-        self._faults = BoardFaults()
         self._sent: collections.deque[Widths] = collections.deque(maxlen=ECHO_HISTORY)
         self._widths: Widths | None = None  # the last widths sent
         self._last_send_wall = -math.inf
@@ -206,16 +248,29 @@ class AdelinoBoard:
         self._last_state_wall = -math.inf
         self._last_echo_clock = -math.inf
         self._last_echo_wall = -math.inf
-        self._first_state = asyncio.Event()
+        self._run = 0  # state frames in a row, each within silence_s of the one before
+        self._ready = asyncio.Event()
+        self._quiet_until_clock = -math.inf  # an LED show is on its way or on: send nothing before
+        self._deferred: Widths | None = None
+        self._after_show: asyncio.Task[None] | None = None
         self._supervisor: asyncio.Task[None] | None = None
         self._parking: asyncio.Task[None] | None = None
         self._started = False
-        self._closed = False
         self._expression: str | None = None
+        self._heard_at_offline = True  # False when the board went silent (it is sent nothing then)
+
+    @property
+    def peer(self) -> SimulatedPeer | None:
+        return self._peer
 
     def attach(self, link: _BoardLink) -> None:
         """The open port (`open_board_link(port, baud, board.receive)`); the factory does this."""
         self._link = link
+        self._reset_ready()
+
+    def _reset_ready(self) -> None:
+        self._run = 0
+        self._ready.clear()
 
     # --- public state ----------------------------------------------------------------------------
 
@@ -229,28 +284,28 @@ class AdelinoBoard:
         return tuple(j.to_rad(w) for j, w in zip(self.joints, self.last_state.widths_us, strict=True))
 
     @property
-    def faults(self) -> dict[int, BoardFaults]:
-        """The link's fault counters, under key 0 (the board: hobby servos report nothing of their own)."""
-        return {0: self._faults}
-
-    def _count(self, **increments: int) -> None:
-        changes = {k: getattr(self._faults, k) + v for k, v in increments.items()}
-        self._faults = dataclasses.replace(self._faults, **changes)
+    def ready(self) -> bool:
+        """Whether the board has sent its run of fresh state frames (it is up, not booting)."""
+        return self._ready.is_set()
 
     # --- incoming --------------------------------------------------------------------------------
 
     def receive(self, item: StateFrame | CorruptFrame) -> None:
         """A frame from the board (the link calls this, in arrival order)."""
         if isinstance(item, CorruptFrame):
-            self._count(corrupt_frames=1)
+            self._count(0, corrupt_frames=1)
             logger.debug("%s: damaged frame dropped: %s", self.port, item.reason)
             return
+        gap_s = self._elapsed(self._last_state_clock, self._last_state_wall)
+        self._run = self._run + 1 if gap_s <= self._config.silence_s else 1
         previous = self.last_state
         self.last_state = item
         self._last_state_clock = self._clock.now()
         self._last_state_wall = time.monotonic()
+        if self._run >= READY_FRAMES:
+            self._ready.set()
         if item.watchdog_tripped and (previous is None or not previous.watchdog_tripped) and self.online:
-            self._count(watchdog_trips=1)
+            self._count(0, watchdog_trips=1)
             logger.warning(
                 "%s: the board's watchdog tripped (no frame for 500 ms): joints at 1500 µs", self.port
             )
@@ -258,50 +313,65 @@ class AdelinoBoard:
             self._last_echo_clock = self._last_state_clock
             self._last_echo_wall = self._last_state_wall
         elif self.online:
-            self._count(wrong_echoes=1)
-        self._first_state.set()
+            self._count(0, wrong_echoes=1)
 
     # --- start-up --------------------------------------------------------------------------------
 
+    async def _wait_ready(self, timeout_s: float | None) -> bool:
+        """Until the run of fresh frames (True), or `timeout_s` of clock *and* wall time (False)."""
+        began_clock, began_wall = self._clock.now(), time.monotonic()
+        while not self._ready.is_set():
+            if self._closed or self._link is None or not self._link.alive:
+                return False
+            if timeout_s is not None and self._elapsed(began_clock, began_wall) > timeout_s:
+                return False
+            await self._clock.sleep(ap.STATE_PERIOD_S)
+        return True
+
     async def start(self) -> None:
-        """Wait for the board's first state frame, take its pose, start the keep-alive and link check.
+        """Wait out the reset (a run of fresh state frames), take the board's pose, start the keep-alive and
+        the link check.
 
         Raises:
-            DeviceError: no state frame within `start_timeout_s` (nothing was sent, nothing moved).
+            DeviceError: no run of state frames within `start_timeout_s` (nothing was sent, nothing moved).
         """
         if self._started:
             raise RuntimeError("the Adelino board is already started")
         self._started = True
         timeout_s = self._config.start_timeout_s
-        try:
-            async with asyncio.timeout(timeout_s):  # wall time: the Uno's bootloader runs in it
-                await self._first_state.wait()
-        except TimeoutError:
+        if not await self._wait_ready(timeout_s):
+            heard = "a stale state frame at most" if self.last_state is not None else "nothing"
             raise DeviceError(
                 DEVICE,
-                f"no state frame from the board on {self.port} at {self.baud} baud within {timeout_s:.1f} s;"
-                " check the USB cable, that the author's firmware is flashed (state frames BB 02 every 20 ms)"
-                " and that no other program holds the port",
-            ) from None
-        now, wall = self._clock.now(), time.monotonic()
-        self._last_echo_clock, self._last_echo_wall = now, wall
-        assert self.last_state is not None
-        self.goal_rad = self.present_rad
+                f"no state frame from the board on {self.port} at {self.baud} baud within {timeout_s:.1f} s"
+                f" (heard {heard}); check the USB cable, that the author's firmware is flashed (state frames"
+                " BB 02 every 20 ms) and that no other program holds the port",
+            )
+        self._take_over()
         self.online = True
-        # From now on a frame at least every keepalive_s: the first holds what the board holds already.
-        widths = tuple(min(ap.PULSE_MAX_US, max(ap.PULSE_MIN_US, w)) for w in self.last_state.widths_us)
-        self._send_widths(widths)
-        self._keepalive_thread = threading.Thread(
-            target=self._keepalive, name="adelino-keepalive", daemon=True
-        )
-        self._keepalive_thread.start()
         self._supervisor = asyncio.create_task(self._supervise(), name="adelino-link")
+        assert self.last_state is not None
         logger.info(
             "Adelino board on %s at %d baud: online, holding %s µs",
             self.port,
             self.baud,
             self.last_state.widths_us,
         )
+
+    def _take_over(self) -> None:
+        """The board is up: hold what it holds, and from now on a frame at least every keepalive_s."""
+        assert self.last_state is not None
+        self._last_echo_clock, self._last_echo_wall = self._clock.now(), time.monotonic()
+        self._sent.clear()
+        self._expression = None  # a restarted board shows nothing: the next face is sent
+        self.goal_rad = self.present_rad
+        widths = tuple(min(ap.PULSE_MAX_US, max(ap.PULSE_MIN_US, w)) for w in self.last_state.widths_us)
+        self._send_widths(widths)
+        self._stop_keepalive = threading.Event()
+        self._keepalive_thread = threading.Thread(
+            target=self._keepalive, args=(self._stop_keepalive,), name="adelino-keepalive", daemon=True
+        )
+        self._keepalive_thread.start()
 
     # --- commands --------------------------------------------------------------------------------
 
@@ -311,10 +381,20 @@ class AdelinoBoard:
             raise ValueError(f"{len(angles_rad)} goal angles (expected {len(self.joints)}, one per joint)")
         return tuple(j.to_pulse_us(a) for j, a in zip(self.joints, angles_rad, strict=True))
 
+    def _quiet(self) -> bool:
+        """Whether an LED frame is on the wire or being shown (the firmware would lose what we send); on the
+        clock, as the (simulated) board counts its wire's time — for the real board the clock is the wall."""
+        return self._clock.now() < self._quiet_until_clock
+
     def _send_widths(self, widths: Widths, *, disable_watchdog: bool = False, copies: int = 1) -> bool:
         assert self._link is not None
         frame = ap.joint_command(widths, disable_watchdog=disable_watchdog)
         with self._state_lock:
+            if self._quiet() and not disable_watchdog:
+                self._deferred = widths  # the show's end sends it (`_send_after_show`)
+                self.deferred_frames += 1
+                return True
+            self._deferred = None
             if not self._link.send(frame * copies):
                 return False
             self._widths = widths
@@ -325,33 +405,35 @@ class AdelinoBoard:
             self.frames_sent += copies
         return True
 
-    def _keepalive(self) -> None:
+    def _keepalive(self, stop: threading.Event) -> None:
         """The keep-alive thread: re-send the last frame after `keepalive_s` (clock time) without one.
 
         A thread, not a task: whatever blocks the event loop (start-up work, a long solve holding the loop)
         must not starve the board's 500 ms watchdog into snapping every joint to 1500 µs."""
         gap_s = self._config.keepalive_s / self._clock.speed  # wall seconds
-        while not self._stop_keepalive.wait(gap_s / 4):
+        while not stop.wait(gap_s / 4):
             with self._state_lock:
                 widths, last = self._widths, self._last_send_wall
-                if widths is None or time.monotonic() - last < gap_s:
+                if widths is None or time.monotonic() - last < gap_s or self._quiet():
                     continue
                 if not self.online or not self._send_widths(widths):
                     return
-                self._count(keepalives=1)
+                self._count(0, keepalives=1)
 
     async def write_goals(self, angles_rad: Sequence[float]) -> tuple[float, ...]:
         """One joint command with every goal, clamped to the calibration; returns the angles commanded.
 
-        Never raises on a link fault (a lost port takes the robot offline); sends nothing while offline.
+        After a come-back the goals go through the rejoin filter from the pose the board held. Never raises
+        on a link fault (a lost port takes the robot offline); sends nothing while offline.
 
         Raises:
             ValueError: wrong number of angles, or a NaN/infinite angle (a bug upstream).
         """
         widths = self.widths_for(angles_rad)
-        commanded = tuple(j.to_rad(w) for j, w in zip(self.joints, widths, strict=True))
         if not self.online:
-            return commanded
+            return tuple(j.to_rad(w) for j, w in zip(self.joints, widths, strict=True))
+        widths = self.widths_for(self._through_rejoin(angles_rad))
+        commanded = tuple(j.to_rad(w) for j, w in zip(self.joints, widths, strict=True))
         if not self._send_widths(widths):
             await self._go_offline(f"serial port {self.port} is not usable ({self._lost_reason()})")
             return commanded
@@ -369,22 +451,40 @@ class AdelinoBoard:
         return widths
 
     def show_expression(self, expression: str) -> None:
-        """A calm colour for the expression on the face's LED matrix, if it is enabled (once per change)."""
+        """A calm colour for the expression on the face's LED matrix, if it is enabled: one frame per change
+        of face, and nothing else sent until the board has shown it."""
         if not self._config.led_matrix or not self.online or expression == self._expression:
             return
         colour = EXPRESSION_COLOURS.get(expression)
         if colour is None or self._link is None:
             return
-        self._expression = expression
         frame = ap.led_command([colour] * ap.LED_MATRIX_PIXELS, brightness=self._config.led_brightness)
-        self._link.send(frame)
+        quiet_s = led_quiet_s(len(frame), self.baud)
+        with self._state_lock:
+            if self._quiet() or not self._link.send(frame):
+                return  # the next change of face (or this one, next turn) tries again
+            self._expression = expression
+            self.led_frames_sent += 1
+            self._quiet_until_clock = self._clock.now() + quiet_s
+        if self._after_show is None or self._after_show.done():
+            self._after_show = asyncio.create_task(self._send_after_show(), name="adelino-after-show")
+
+    async def _send_after_show(self) -> None:
+        """When the show is over: the joint frame that was due meanwhile, if one was."""
+        while self._quiet():
+            await self._clock.sleep_until(self._quiet_until_clock)
+        with self._state_lock:
+            deferred = self._deferred
+        if deferred is not None and self.online:
+            self._send_widths(deferred)
 
     async def run_face_light(self, expression: Callable[[], str], rate_hz: float = 5.0) -> None:
-        """Follow the expression on the LED matrix until offline; returns at once when it is disabled."""
+        """Follow the expression on the LED matrix until closed (while offline, nothing is sent; a board
+        that comes back is shown its face again); returns at once when it is disabled."""
         if not self._config.led_matrix:
             return
         async for _tick in ticks(self._clock, 1.0 / rate_hz):
-            if self._closed or (self._started and not self.online):
+            if self._closed:
                 return
             self.show_expression(expression())
 
@@ -409,8 +509,12 @@ class AdelinoBoard:
                 await self._go_offline(f"serial port {self.port} is not usable ({self._lost_reason()})")
                 return
             # the keep-alive on the clock (the thread's is on the wall: a blocked loop; this one: any clock)
-            if self._widths is not None and self._clock.now() - self._last_send_clock >= config.keepalive_s:
-                self._count(keepalives=1)
+            if (
+                self._widths is not None
+                and self._clock.now() - self._last_send_clock >= config.keepalive_s
+                and not self._quiet()
+            ):
+                self._count(0, keepalives=1)
                 self._send_widths(self._widths)
             wall = time.monotonic()
             stalled, last_wall = wall - last_wall > config.silence_s / 2, wall
@@ -422,6 +526,7 @@ class AdelinoBoard:
                 continue  # stalled while the reader ran (another thread held the GIL): judge next tick
             silent = self._elapsed(self._last_state_clock, self._last_state_wall)
             if silent > config.silence_s:
+                self._heard_at_offline = False
                 await self._go_offline(f"the board is silent: no state frame for {silent * 1000:.0f} ms")
                 return
             if self._widths is not None and self._elapsed(self._last_echo_clock, self._last_echo_wall) > (
@@ -429,15 +534,17 @@ class AdelinoBoard:
             ):
                 echo = self.last_state.widths_us if self.last_state is not None else ()
                 await self._go_offline(
-                    f"the board's echo is wrong: it reports {list(echo)} µs, we sent {list(self._widths)} µs"
+                    f"the board's echo is wrong: it reports {list(echo)} µs, we sent {list(self._widths)} µs",
+                    recoverable=False,
                 )
                 return
 
-    async def run_status_polls(self) -> None:
-        """The link check runs from `start()` (so it also covers start-up); this waits for it to end
-        (offline or closed), so the rig runs the same tasks for either servo protocol."""
-        if self._supervisor is not None:
-            await asyncio.shield(self._supervisor)
+    async def _watch(self) -> None:
+        """The link check runs from `start()` (so it also covers start-up) and from each come-back."""
+        if self._supervisor is None:
+            self._supervisor = asyncio.create_task(self._supervise(), name="adelino-link")
+        await asyncio.shield(self._supervisor)
+        self._supervisor = None
 
     async def check(self) -> dict[int, str]:
         """Between sessions: a fresh state frame within `silence_s` answers for every channel (hobby servos
@@ -457,28 +564,42 @@ class AdelinoBoard:
             )
         return {}
 
-    async def take_offline(self, reason: str) -> None:
-        """A fault outside the board (the posture solver keeps failing): offline as a link fault is."""
-        await self._go_offline(reason)
+    async def _make_safe(self, reason: str) -> None:
+        """Stop the frames; a board that hears us (it echoes, wrongly) is first walked to the watchdog's pose.
 
-    async def _go_offline(self, reason: str) -> None:
-        """Stop obeying the controller, walk the joints to the watchdog's pose, stop sending, say so."""
-        if not self.online:
-            return
-        self.online = False
+        A silent board is sent nothing: it may be in its bootloader after a brown-out, and frames from the
+        last pose would drag a board that restarted at 1500 µs back out of it."""
         self._stop_keepalive.set()  # the park below sends its own frames, then none
-        self.offline_reason = reason
-        logger.error(
-            "robot offline: %s; parking at the watchdog's pose (1500 µs), then no more frames", reason
-        )
-        if self._link is not None and self._link.alive and self._widths is not None:
+        self._reset_ready()  # a come-back needs a fresh run of frames
+        heard, self._heard_at_offline = self._heard_at_offline, True
+        if self._link is not None and self._link.alive and self._widths is not None and heard:
+            logger.error("%s: parking at the watchdog's pose (1500 µs), then no more frames", self.port)
             self._parking = asyncio.create_task(self._park_at_neutral(), name="adelino-park")
-        self.offline_event.set()
-        if self._on_offline is not None:
-            try:
-                self._on_offline(reason)
-            except Exception:
-                logger.exception("on_offline callback failed")
+        else:
+            logger.error("%s: no more frames until the board answers again", self.port)
+
+    async def _come_back(self) -> tuple[float, ...] | None:
+        """Until the board is up again: the port re-opened when it vanished (the open resets the Uno), then
+        its run of fresh frames; the pose it holds then."""
+        if self._parking is not None:
+            await asyncio.gather(self._parking, return_exceptions=True)
+        while not self._closed:
+            if self._link is None or not self._link.alive:
+                try:
+                    link = await open_board_link(self.port, self.baud, self.receive)
+                except DeviceError as err:
+                    logger.debug("%s: %s", self.port, err)
+                    await self._clock.sleep(self._reconnect_s)
+                    continue
+                if self._link is not None:
+                    await self._link.close(timeout_s=1.0)
+                self.attach(link)
+                logger.info("%s: the port is back; waiting for the board to boot", self.port)
+            if await self._wait_ready(None) and not self._closed:
+                self._take_over()
+                return self.present_rad
+            await self._clock.sleep(self._reconnect_s)
+        return None
 
     async def _park_at_neutral(self) -> None:
         """Through the motion filter from the last widths sent to 1500 µs everywhere; then silence, so the
@@ -495,6 +616,8 @@ class AdelinoBoard:
         )
         began = self._clock.now()
         async for tick in ticks(self._clock, self._period_s):
+            if self.online:
+                return  # back already: the rejoin takes it from here
             for _ in range(tick.skipped + 1):
                 angles = motion.step(neutral)
             widths = self.widths_for([float(a) for a in angles])
@@ -520,6 +643,7 @@ class AdelinoBoard:
         if self._closed or self._link is None or self._widths is None:
             return ()
         self.online = False  # no frame after this one may re-enable the watchdog
+        self._recoverable = False
         self._stop_keepalive.set()
         if self._supervisor is not None:
             self._supervisor.cancel()
@@ -530,42 +654,30 @@ class AdelinoBoard:
             self.torque_off_unconfirmed = self.servo_ids
         return self.torque_off_unconfirmed
 
-    async def close(self) -> None:
-        """End safely (bounded time), then close the port; idempotent.
+    def _serial_link(self) -> SerialLink | None:
+        return self._link
 
-        Online: the last frame holds the pose the controller parked at with the watchdog disabled (the
-        board keeps it until power off). Offline: the park towards 1500 µs finishes first (bounded).
-        """
-        if self._closed:
-            return
-        self._closed = True
-        was_online, self.online = self.online, False
+    async def _end_safely(self, was_online: bool) -> None:
+        """Online: the last frame holds the pose the controller parked at with the watchdog disabled (the
+        board keeps it until power off). Offline: the park towards 1500 µs finishes first (bounded)."""
         self._stop_keepalive.set()
         if self._keepalive_thread is not None:
             self._keepalive_thread.join(timeout=1.0)
-        try:
-            if self._supervisor is not None:
-                self._supervisor.cancel()
-            if self._parking is not None:
-                budget_s = PARK_TIMEOUT_S / self._clock.speed + 1.0
-                try:
-                    await asyncio.wait_for(asyncio.shield(self._parking), budget_s)
-                except TimeoutError:
-                    self._parking.cancel()
-            elif was_online and self._widths is not None and self._link is not None and self._link.alive:
-                # written and drained at once: closing the port must not drop the frame that matters most
-                self._link.send_now(ap.joint_command(self._widths, disable_watchdog=True) * HOLD_COPIES)
-                self.frames_sent += HOLD_COPIES
-                logger.info(
-                    "%s: the board holds %s µs with its watchdog off until the servo supply is switched off",
-                    self.port,
-                    list(self._widths),
-                )
-        finally:
-            await close_port(self._link, self.peer, DEVICE, self.port)
-
-    async def __aenter__(self) -> AdelinoBoard:
-        return self
-
-    async def __aexit__(self, *exc_info: object) -> None:
-        await self.close()
+        for task in (self._supervisor, self._after_show):
+            if task is not None:
+                task.cancel()
+        if self._parking is not None and not self._parking.done():
+            budget_s = PARK_TIMEOUT_S / self._clock.speed + 1.0
+            try:
+                await asyncio.wait_for(asyncio.shield(self._parking), budget_s)
+            except TimeoutError:
+                self._parking.cancel()
+        elif was_online and self._widths is not None and self._link is not None and self._link.alive:
+            # written and drained at once: closing the port must not drop the frame that matters most
+            self._link.send_now(ap.joint_command(self._widths, disable_watchdog=True) * HOLD_COPIES)
+            self.frames_sent += HOLD_COPIES
+            logger.info(
+                "%s: the board holds %s µs with its watchdog off until the servo supply is switched off",
+                self.port,
+                list(self._widths),
+            )

@@ -11,7 +11,11 @@ servos on a pty (`bus.peer`) and connects this same bus to them, so the simulate
 Every request that expects a reply is retried on a timeout or a damaged reply (`servos.retries`), each
 failure logged with the servo id and the reason; a servo that fails `max_consecutive_failures` requests
 in a row, or shuts itself down on a hardware error, takes the robot offline: torque off for every servo,
-`online = False`, `offline_event` set, `on_offline(reason)` called; the game goes on.
+`online = False`, `offline_event` set, `on_offline(reason)` called; the game goes on. A lost port or
+servos that stopped answering (a pulled cable, the servo supply off) are tried again every
+`servos.reconnect_s`: when they answer, the whole start-up runs again (ping, models, limits, torque on at
+the present position) and the goals are walked through the motion filter from the pose the servos hold
+until they meet the controller's (driver_base.py). A hardware shutdown stays offline until the next start.
 
 Half duplex: one request is on the wire at a time (`_lock`); the lock is held per request, never across
 a whole poll, so a controller tick waits at most one reply timeout.
@@ -34,7 +38,7 @@ from typing import NamedTuple
 import serial
 
 from avantsatie.clock import Clock, ticks
-from avantsatie.config import JointConfig, ServosConfig
+from avantsatie.config import FilterConfig, JointConfig, ServosConfig
 from avantsatie.devices.servos import control_table as ct
 from avantsatie.devices.servos.control_table import JointTicks, ServoModel
 from avantsatie.devices.servos.dynamixel import (
@@ -51,7 +55,8 @@ from avantsatie.devices.servos.dynamixel import (
     sync_write_packet,
     write_packet,
 )
-from avantsatie.devices.servos.serial_link import SerialLink, SimulatedPeer, close_port, connect
+from avantsatie.devices.servos.driver_base import ServoDriverBase
+from avantsatie.devices.servos.serial_link import SerialLink, SimulatedPeer, connect
 from avantsatie.errors import ConfigError, DeviceError, ProtocolError
 
 logger = logging.getLogger(__name__)
@@ -276,8 +281,10 @@ def _read_torque(port: serial.Serial, ids: Sequence[int], deadline: float) -> di
     return torque
 
 
-class ServoBus:
+class ServoBus(ServoDriverBase[ServoFaults]):
     """The robot's servos on one serial port. Build it with `open_servo_bus`."""
+
+    DEVICE = DEVICE
 
     def __init__(
         self,
@@ -289,27 +296,36 @@ class ServoBus:
         *,
         peer: SimulatedPeer | None = None,
         on_offline: Callable[[str], None] | None = None,
+        on_online: Callable[[str], None] | None = None,
+        motion_filter: FilterConfig | None = None,
+        control_rate_hz: float = 50.0,
     ) -> None:
-        self.joints, self.models = servo_plan(servos, joints)
-        self.port = port
+        mappings, models = servo_plan(servos, joints)
+        super().__init__(
+            clock,
+            port,
+            tuple(s.id for s in servos.dynamixel_joints),
+            ServoFaults,
+            min_rad=[j.min_rad for j in mappings],
+            max_rad=[j.max_rad for j in mappings],
+            motion_filter=motion_filter,
+            control_rate_hz=control_rate_hz,
+            reconnect_s=servos.reconnect_s,
+            on_offline=on_offline,
+            on_online=on_online,
+        )
+        self.joints, self.models = mappings, models
         self.baud = servos.baud
         self.servo_ids = tuple(s.id for s in servos.dynamixel_joints)
-        self.peer = peer  # what sits at the other end, when the bus owns it (the factory's simulated servos)
-        self.online = False
-        self.offline_reason: str | None = None
-        self.offline_event = asyncio.Event()
+        self._peer = peer  # what sits at the other end, when the bus owns it (the factory's simulated servos)
         self.torque_off_unconfirmed: tuple[int, ...] = ()
         self.goal_rad: tuple[float, ...] = ()
         self._config = servos
-        self._clock = clock
         self._link = link
-        self._on_offline = on_offline
         self._lock = asyncio.Lock()
         self._started = False
-        self._closed = False
         self._stopped_now = False  # torque_off_now() took the port from the transport
         self._status: dict[int, ServoStatus] = {}
-        self._faults = {i: ServoFaults() for i in self.servo_ids}
         # factory defaults until start-up reads the servos' own values
         self._shutdown_mask = {i: m.shutdown for i, m in zip(self.servo_ids, self.models, strict=True)}
         self._temperature_limit_c = {
@@ -323,6 +339,10 @@ class ServoBus:
     # --- public state ----------------------------------------------------------------------------
 
     @property
+    def peer(self) -> SimulatedPeer | None:
+        return self._peer
+
+    @property
     def status(self) -> tuple[ServoStatus, ...]:
         """Latest status of every servo read so far, in joint order."""
         return tuple(self._status[i] for i in self.servo_ids if i in self._status)
@@ -334,20 +354,9 @@ class ServoBus:
             raise RuntimeError("present positions are not known yet (call start() first)")
         return tuple(self._status[i].present_rad for i in self.servo_ids)
 
-    @property
-    def faults(self) -> dict[int, ServoFaults]:
-        """Fault counters per servo id (a snapshot)."""
-        return dict(self._faults)
-
     def _name(self, servo_id: int) -> str:
         joint = self._joint_of.get(servo_id)
         return f"servo {servo_id} ({joint.joint})" if joint is not None else f"servo {servo_id}"
-
-    def _count(self, servo_id: int, **increments: int) -> None:
-        current = self._faults.get(servo_id)
-        if current is not None:
-            changes = {key: getattr(current, key) + value for key, value in increments.items()}
-            self._faults[servo_id] = dataclasses.replace(current, **changes)
 
     # --- requests --------------------------------------------------------------------------------
 
@@ -638,9 +647,11 @@ class ServoBus:
         if len(angles_rad) != len(self.joints):
             raise ValueError(f"{len(angles_rad)} goal angles (expected {len(self.joints)}, one per joint)")
         goals = {j.servo_id: j.to_ticks(a) for j, a in zip(self.joints, angles_rad, strict=True)}
-        commanded = tuple(j.to_rad(goals[j.servo_id]) for j in self.joints)
         if not self.online:
-            return commanded
+            return tuple(j.to_rad(goals[j.servo_id]) for j in self.joints)
+        rejoined = self._through_rejoin(angles_rad)
+        goals = {j.servo_id: j.to_ticks(a) for j, a in zip(self.joints, rejoined, strict=True)}
+        commanded = tuple(j.to_rad(goals[j.servo_id]) for j in self.joints)
         try:
             await self._send_only(self._sync_write(ct.GOAL_POSITION, goals))
         except DeviceError as err:
@@ -661,7 +672,7 @@ class ServoBus:
             for servo_id, block in blocks.items():
                 faults = self._faults[servo_id]
                 if faults.consecutive_failures:  # the run of failures ends (most polls: there is none)
-                    self._faults[servo_id] = dataclasses.replace(faults, consecutive_failures=0)
+                    self._set_faults(servo_id, dataclasses.replace(faults, consecutive_failures=0))
                 previous = self._status.get(servo_id)
                 hardware_error = previous.hardware_error if previous and servo_id in alerted else 0
                 status = self._decode_status(servo_id, block, now, hardware_error)
@@ -676,12 +687,37 @@ class ServoBus:
         except DeviceError as err:
             await self._go_offline(err.reason)
 
-    async def run_status_polls(self) -> None:
-        """`poll_status` at `servos.status_rate_hz` (clock time) until the bus goes offline; run as a task."""
+    async def _watch(self) -> None:
+        """`poll_status` at `servos.status_rate_hz` (clock time) until the bus goes offline (or closes)."""
         async for _tick in ticks(self._clock, 1.0 / self._config.status_rate_hz):
-            if not self.online:
+            if not self.online or self._closed:
                 return
             await self.poll_status()
+
+    async def _come_back(self) -> tuple[float, ...] | None:
+        """Every `reconnect_s`: the port re-opened if it vanished, then the whole start-up again (ping,
+        models, limits, torque on where the servos are); the pose they hold once it passes."""
+        while not self._closed:
+            await self._clock.sleep(self._reconnect_s)
+            if self._closed:
+                break
+            if not self._link.alive:
+                try:
+                    link = await open_link(self.port, self.baud)
+                except DeviceError as err:
+                    logger.debug("%s", err)
+                    continue
+                await self._link.close(timeout_s=0.2)
+                self._link = link
+                self._stopped_now = False
+            try:
+                await self._start()
+            except (_NoReply, DeviceError) as err:
+                logger.info("%s: not back yet: %s", self.port, err)
+                await self._torque_off_quietly()
+                continue
+            return self.present_rad
+        return None
 
     def _decode_status(self, servo_id: int, block: bytes, now: float, hardware_error: int = 0) -> ServoStatus:
         address = ct.STATUS_BLOCK_ADDRESS
@@ -737,7 +773,7 @@ class ServoBus:
                 f"{self._name(i)} shut down: {', '.join(self._status[i].hardware_error_words)}"
                 for i in shut_down
             )
-            await self._go_offline(names)
+            await self._go_offline(names, recoverable=False)  # a servo protecting itself: not woken
 
     async def _failure(self, servo_id: int, reason: str) -> None:
         self._count(servo_id, failures=1, consecutive_failures=1)
@@ -749,24 +785,10 @@ class ServoBus:
         if run >= limit:
             await self._go_offline(f"{self._name(servo_id)} failed {run} requests in a row, last: {reason}")
 
-    async def take_offline(self, reason: str) -> None:
-        """A fault outside the bus (the posture solver keeps failing) stops the robot as a bus fault does."""
-        await self._go_offline(reason)
-
-    async def _go_offline(self, reason: str) -> None:
+    async def _make_safe(self, reason: str) -> None:
         """Torque off for the whole robot; the game goes on with the robot shown offline."""
-        if not self.online:
-            return
-        self.online = False
-        self.offline_reason = reason
-        logger.error("robot offline: %s; turning torque off for every servo", reason)
+        logger.error("%s: turning torque off for every servo", self.port)
         await self._torque_off_quietly()
-        self.offline_event.set()
-        if self._on_offline is not None:
-            try:
-                self._on_offline(reason)
-            except Exception:
-                logger.exception("on_offline callback failed")
 
     # --- torque off and close --------------------------------------------------------------------
 
@@ -826,6 +848,7 @@ class ServoBus:
             return self.torque_off_unconfirmed
         self._stopped_now = True
         self.online = False
+        self._recoverable = False
         transport.pause_reading()
         transport.flush()  # type: ignore[attr-defined]  # pyserial-asyncio: drop unsent bytes, stop writing
         port = transport.serial  # type: ignore[attr-defined]
@@ -845,20 +868,10 @@ class ServoBus:
         self.torque_off_unconfirmed = unconfirmed
         return unconfirmed
 
-    async def close(self) -> None:
-        """Torque off every servo (best effort, bounded time), then close the port; idempotent."""
-        if self._closed:
-            return
-        self._closed = True
-        self.online = False
-        try:
-            if self._link.alive and not self._stopped_now:
-                await self._torque_off_quietly()
-        finally:
-            await close_port(self._link, self.peer, DEVICE, self.port)
+    def _serial_link(self) -> SerialLink | None:
+        return self._link
 
-    async def __aenter__(self) -> ServoBus:
-        return self
-
-    async def __aexit__(self, *exc_info: object) -> None:
-        await self.close()
+    async def _end_safely(self, was_online: bool) -> None:
+        """Torque off every servo (best effort, bounded time)."""
+        if self._link.alive and not self._stopped_now:
+            await self._torque_off_quietly()

@@ -74,15 +74,19 @@ async def open_servo_bus(
     port: str | None = None,
     *,
     on_offline: Callable[[str], None] | None = None,
+    on_online: Callable[[str], None] | None = None,
     sim_start_rad: Sequence[float] | None = None,
     park_filter: FilterConfig | None = None,
+    control_rate_hz: float = 50.0,
 ) -> ServoDriver:
     """Open the servo driver (not started: call `start()`).
 
     `port` selects the real port whatever `servos.backend` says (`run --servo-port`). Without it, backend
     "real" opens `servos.port`; backend "sim" starts the protocol's twin on a pty (resting at
     `sim_start_rad`, default 0 rad) and opens that — the driver then owns it (`.peer`). `park_filter` is
-    the motion filter the Adelino board parks through when it goes offline (default: FilterConfig()).
+    the motion filter (at the controller's `control_rate_hz`) both drivers bring the robot back through
+    when the device comes back within the session (`on_online(detail)` then), and the one the Adelino
+    board parks through when it goes offline (default: FilterConfig()).
 
     Raises:
         ConfigError: a servo model is unsupported, a joint's limits do not fit its servo, an Adelino joint
@@ -96,7 +100,9 @@ async def open_servo_bus(
             [f"--speed: {clock.speed:g} with a real servo bus (expected 1: a real robot is never sped up)"]
         )
     if servos.protocol == "adelino":
-        return await _open_adelino(servos, joints, clock, port, on_offline, sim_start_rad, park_filter)
+        return await _open_adelino(
+            servos, joints, clock, port, on_offline, on_online, sim_start_rad, park_filter, control_rate_hz
+        )
     servo_plan(servos, joints)
     sim: SimServoBus | None = None
     if port is None and servos.backend == Backend.SIM:
@@ -111,7 +117,18 @@ async def open_servo_bus(
         if sim is not None:
             sim.close()
         raise
-    return ServoBus(servos, joints, clock, port, link, peer=sim, on_offline=on_offline)
+    return ServoBus(
+        servos,
+        joints,
+        clock,
+        port,
+        link,
+        peer=sim,
+        on_offline=on_offline,
+        on_online=on_online,
+        motion_filter=park_filter,
+        control_rate_hz=control_rate_hz,
+    )
 
 
 async def _open_adelino(
@@ -120,8 +137,10 @@ async def _open_adelino(
     clock: Clock,
     port: str | None,
     on_offline: Callable[[str], None] | None,
+    on_online: Callable[[str], None] | None,
     sim_start_rad: Sequence[float] | None,
     park_filter: FilterConfig | None,
+    control_rate_hz: float,
 ) -> AdelinoBoard:
     calibrations = board_plan(servos, joints)
     sim: SimAdelinoBoard | None = None
@@ -129,13 +148,21 @@ async def _open_adelino(
         start = None
         if sim_start_rad is not None:
             start = [c.to_pulse_us(a) for c, a in zip(calibrations, sim_start_rad, strict=True)]
-        sim = SimAdelinoBoard(calibrations, clock, start_widths=start)
+        sim = SimAdelinoBoard(calibrations, clock, start_widths=start, twin=servos.adelino.sim)
         sim.start()
         port = sim.port_name
     elif port is None:
         port = servos.port
     board = AdelinoBoard(
-        servos, joints, clock, port, peer=sim, on_offline=on_offline, park_filter=park_filter
+        servos,
+        joints,
+        clock,
+        port,
+        peer=sim,
+        on_offline=on_offline,
+        on_online=on_online,
+        park_filter=park_filter,
+        control_rate_hz=control_rate_hz,
     )
     try:
         board.attach(await open_board_link(port, servos.baud, board.receive))
