@@ -116,6 +116,7 @@ class _BoardLink(SerialLink):
         self._parser = FrameParser()
         self._on_frame = on_frame
         self._write_lock = threading.Lock()
+        self.bytes_written = 0
 
     def data_received(self, data: bytes) -> None:
         for item in self._parser.feed(data):
@@ -141,6 +142,7 @@ class _BoardLink(SerialLink):
             except (OSError, serial.SerialException) as err:
                 self.lost_reason = f"write failed: {err}"
                 return False
+        self.bytes_written += written if written is not None else len(data)
         return written is None or written == len(data)
 
     def send_now(self, data: bytes) -> None:

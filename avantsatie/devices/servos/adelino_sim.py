@@ -159,6 +159,7 @@ class SimAdelinoBoard:
         self.state_frames = 0
         self.stale_frames = 0  # sent right after an open, from before its reset
         self.boots = 0  # resets: the port's opens, reboots, power coming back
+        self.bytes_received = 0
         self.bytes_lost_to_boot = 0
         self.bytes_lost_to_leds = 0
         self.silent = False
@@ -349,6 +350,7 @@ class SimAdelinoBoard:
         with self._lock:
             self._slew()
             t = max(self._clock.now(), self._wire_free_s)
+            self.bytes_received += len(data)
             for byte in data:
                 t += BYTE_S
                 if not self.powered or t < self._boot_until:

@@ -92,6 +92,15 @@ class PtyPeer:
         self._loop = loop
         loop.add_reader(self._master_fd, self.read_now)
 
+    def in_flight(self) -> int:
+        """Bytes the driver wrote that the device has not read yet (virtual-time tests wait for none)."""
+        if self._master_fd is None or self._slave_fd is None:
+            return 0
+        pending = 0
+        for fd, request in ((self._slave_fd, termios.TIOCOUTQ), (self._master_fd, termios.FIONREAD)):
+            pending += struct.unpack("i", fcntl.ioctl(fd, request, b"\0\0\0\0"))[0]
+        return pending
+
     def read_now(self) -> None:
         """Hand what the port holds to the device (the loop's reader; also callable to drain it)."""
         if self._master_fd is None:
