@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import itertools
 import json
 import logging
 import math
@@ -23,7 +24,7 @@ from avantsatie.devices.servos.bus import ServoBus
 from avantsatie.devices.servos.control_table import HardwareError
 from avantsatie.devices.servos.dynamixel import Instruction
 from avantsatie.devices.servos.factory import open_servo_bus
-from avantsatie.devices.servos.sim import Fault, SimServo, SimServoBus
+from avantsatie.devices.servos.sim import Fault, GoalFrame, SimServo, SimServoBus
 from avantsatie.errors import ConfigError, DeviceError
 
 CONFIG = load_config()
@@ -484,3 +485,114 @@ async def test_emergency_torque_off_reaches_the_servos_without_awaiting_replies(
     finally:
         await bus.close()
     bus.torque_off_now()  # after close: nothing to do, no error
+
+
+# --- back within the session ---------------------------------------------------------------------------
+
+
+async def drive(bus: ServoBus, clock: ManualClock, goal: Sequence[float], seconds: float) -> None:
+    """The controller's part: the same goal every 20 ms of clock time, the loop turning meanwhile."""
+    for _ in range(round(seconds / 0.02)):
+        await bus.write_goals(goal)
+        await clock.advance(0.02)
+        await asyncio.sleep(0.002)
+
+
+async def drive_until(
+    bus: ServoBus, clock: ManualClock, goal: Sequence[float], done: Callable[[], bool], seconds: float = 20.0
+) -> None:
+    """Drive until `done()` (requests time out in wall time: the loop gets it between clock steps)."""
+    for _ in range(round(seconds / 0.02)):
+        if done():
+            return
+        await drive(bus, clock, goal, 0.02)
+        await asyncio.sleep(0.005)
+    raise AssertionError("not done within the drive")
+
+
+def goal_steps(frames: Sequence[GoalFrame]) -> list[int]:
+    ticks = [f.goal_ticks for f in frames if all(f.torque_on)]
+    return [
+        max(abs(a - b) for a, b in zip(t, u, strict=True)) for t, u in itertools.pairwise(ticks)
+    ]
+
+
+async def test_servos_whose_supply_comes_back_rejoin_the_controller_within_the_session() -> None:
+    clock = ManualClock()
+    events: list[str] = []
+    servos = servos_config(timeout_s=0.02, retries=0, max_consecutive_failures=2, reconnect_s=0.2)
+    bus = await open_servo_bus(
+        servos,
+        JOINTS,
+        clock,
+        on_offline=lambda r: events.append("off"),
+        on_online=lambda d: events.append("on"),
+    )
+    async with bus:
+        await bus.start()
+        sim = bus.peer
+        assert isinstance(sim, SimServoBus) and isinstance(bus, ServoBus)
+        polls = asyncio.create_task(bus.run_status_polls())
+        goal = [0.6, -0.4, 0.5, 0.3, -0.6]
+        await drive(bus, clock, goal, 3.0)
+        sim.power_off()  # the servo supply's switch
+        await drive_until(bus, clock, goal, lambda: bool(events))
+        await drive(bus, clock, goal, 1.0)
+        assert events == ["off"] and not bus.online
+        for servo in sim.servos[1:3]:  # the shoulder and elbow sag while limp (≈ 26°)
+            servo.move_by_hand(servo.present_ticks - 300)
+        limp = len(sim.goal_log)
+        sim.power_on()
+        await drive_until(bus, clock, goal, lambda: bus.online and not bus.rejoining)
+        await drive(bus, clock, goal, 0.2)
+        assert events == ["off", "on"] and bus.online and bus.comebacks == 1
+        assert sim.torque_on == (True,) * 5
+        frames = list(sim.goal_log)[limp:]
+        steps = goal_steps(frames)
+        assert len(steps) > 10 and max(steps) < 60  # from the sagged pose through the filter, never a jump
+        assert bus.goal_rad == pytest.approx(goal, abs=0.002)
+        polls.cancel()
+
+
+async def test_an_adapter_unplugged_and_plugged_back_is_back_within_the_session() -> None:
+    clock = ManualClock()
+    events: list[str] = []
+    servos = servos_config(timeout_s=0.02, retries=0, reconnect_s=0.2)
+    bus = await open_servo_bus(
+        servos, JOINTS, clock, on_offline=lambda r: events.append(r), on_online=lambda d: events.append("on")
+    )
+    async with bus:
+        await bus.start()
+        sim = bus.peer
+        assert isinstance(sim, SimServoBus) and isinstance(bus, ServoBus)
+        polls = asyncio.create_task(bus.run_status_polls())
+        goal = [0.2, 0.1, -0.3, 0.0, 0.4]
+        await drive(bus, clock, goal, 1.0)
+        sim.unplug()
+        await drive_until(bus, clock, goal, lambda: bool(events))
+        await drive(bus, clock, goal, 1.0)
+        assert not bus.online and len(events) == 1 and bus.port in events[0]
+        sim.plug()
+        await drive_until(bus, clock, goal, lambda: bus.online and not bus.rejoining)
+        assert events[1:] == ["on"] and bus.online
+        await drive(bus, clock, goal, 0.2)
+        assert bus.goal_rad == pytest.approx(goal, abs=0.002)
+        polls.cancel()
+
+
+async def test_a_servo_that_shut_itself_down_is_not_woken_within_the_session() -> None:
+    clock = ManualClock()
+    async with await started_bus(clock, reconnect_s=0.1) as bus:
+        sim = bus.peer
+        assert isinstance(sim, SimServoBus)
+        polls = asyncio.create_task(bus.run_status_polls())
+        sim.servo(3).external_load = 1.1
+        await clock.advance(2.0)
+        await until(lambda: not bus.online)
+        for _ in range(10):
+            await clock.advance(0.25)
+            await asyncio.sleep(0.005)
+        assert polls.done()  # the recovery loop does not run for a hardware shutdown
+        sim.servo(3).external_load = 0.0
+        await clock.advance(2.0)
+        assert not bus.online and bus.comebacks == 0

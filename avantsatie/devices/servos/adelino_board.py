@@ -84,6 +84,7 @@ def led_quiet_s(frame_bytes: int, baud: int) -> float:
     wire, the LED frame itself, the show with the interrupts off, and a margin."""
     return wire_s(ap.COMMAND_SIZE + frame_bytes, baud) + WS2812_SHOW_S + LED_MARGIN_S
 
+
 # A calm light per expression (RGB), dimmed by `led_brightness`.
 EXPRESSION_COLOURS: dict[str, tuple[int, int, int]] = {
     "neutral": (180, 170, 150),

@@ -41,6 +41,7 @@ from avantsatie.clock import Clock, ticks
 from avantsatie.config import FilterConfig, JointConfig, ServosConfig
 from avantsatie.devices.servos import control_table as ct
 from avantsatie.devices.servos.control_table import JointTicks, ServoModel
+from avantsatie.devices.servos.driver_base import ServoDriverBase
 from avantsatie.devices.servos.dynamixel import (
     CorruptPacket,
     InstructionPacket,
@@ -55,7 +56,6 @@ from avantsatie.devices.servos.dynamixel import (
     sync_write_packet,
     write_packet,
 )
-from avantsatie.devices.servos.driver_base import ServoDriverBase
 from avantsatie.devices.servos.serial_link import SerialLink, SimulatedPeer, connect
 from avantsatie.errors import ConfigError, DeviceError, ProtocolError
 

@@ -161,7 +161,9 @@ class ServoDriverBase(Generic[Faults]):
         rejoin = self._rejoin
         if rejoin is None:
             return angles_rad
-        clamped = [min(hi, max(lo, a)) for a, lo, hi in zip(angles_rad, self._min_rad, self._max_rad, strict=True)]
+        clamped = [
+            min(hi, max(lo, a)) for a, lo, hi in zip(angles_rad, self._min_rad, self._max_rad, strict=True)
+        ]
         stepped = [float(a) for a in rejoin.step(clamped)]
         if all(abs(a - b) <= REJOIN_TOLERANCE_RAD for a, b in zip(stepped, clamped, strict=True)):
             self._rejoin = None

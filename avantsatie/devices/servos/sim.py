@@ -288,6 +288,13 @@ class SimServo:
         self._check_protections()  # a cause that persists is detected again at once
         self._publish()
 
+    def move_by_hand(self, ticks: float) -> None:
+        """Someone moves the shaft, or the arm sags: only a limp servo gives way."""
+        if not self.torque_on:
+            self._position = float(ticks)
+            self._velocity = 0.0
+            self._publish()
+
     # --- faults ----------------------------------------------------------------------------------
 
     def inject(self, fault: Fault, count: int | None = None) -> None:
@@ -571,6 +578,28 @@ class SimServoBus:
     def clear_faults(self) -> None:
         for servo in self.servos:
             servo.clear_faults()
+
+    def unplug(self) -> None:
+        """Pull the USB adapter's cable: the port vanishes (the bus's port fails, its name is gone); the
+        servos keep their power, torque and goals."""
+        self.pty.unplug()
+
+    def plug(self) -> None:
+        """Plug the adapter back in: the port is there again under the same name."""
+        self.pty.plug()
+
+    def power_off(self) -> None:
+        """Switch the servos' supply off: they hear and say nothing, and go limp."""
+        for servo in self.servos:
+            servo.inject(Fault.NO_REPLY)
+            if servo.torque_on:
+                servo.write(ct.TORQUE_ENABLE.address, b"\x00")
+
+    def power_on(self) -> None:
+        """The supply comes back: every servo boots (RAM at its defaults, torque off) and answers again."""
+        for servo in self.servos:
+            servo.clear_faults()
+            servo.reboot()
 
     @property
     def torque_on(self) -> tuple[bool, ...]:
