@@ -190,6 +190,7 @@ class App:
             self.world.head_pose if self.world is not None else lambda: None,
             servo_port=opts.servo_port,
             on_offline=self._robot_offline,
+            on_online=self._robot_online,
             seed=opts.seed or 0,
         )
         try:
@@ -541,6 +542,13 @@ class App:
         self.faults += 1
         if self.current is not None:
             self.current.log.write("robot_offline", self.current.clock.now(), reason=reason)
+
+    def _robot_online(self, detail: str) -> None:
+        """The servos or the board came back within the session (through the motion filter)."""
+        status = self.status.get()
+        self.status.set(dataclasses.replace(status, robot_online=True, detail=detail))
+        if self.current is not None:
+            self.current.log.write("robot_online", self.current.clock.now(), detail=detail)
 
     def _on_note(self, event: NoteEvent) -> None:
         if self.world is not None:

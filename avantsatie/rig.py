@@ -48,6 +48,7 @@ class RobotRig:
         *,
         servo_port: str | None = None,
         on_offline: Callable[[str], None] | None = None,
+        on_online: Callable[[str], None] | None = None,
         seed: int = 0,
     ) -> None:
         self.config = config
@@ -57,6 +58,7 @@ class RobotRig:
         self.head_pose = head_pose
         self.servo_port = servo_port
         self.on_offline = on_offline
+        self.on_online = on_online  # the device came back within the session (both servo drivers)
         self.seed = seed
         self.face: Latest[FaceTarget | None] = Latest(None)  # the face tracker's latest, as it came
         self.player = PlayerEstimate.from_config(config)  # … fused with the piano: what the gaze follows
@@ -88,7 +90,9 @@ class RobotRig:
             self.clock,
             port=self.servo_port,
             on_offline=self.on_offline,
+            on_online=self.on_online,
             park_filter=self.config.robot.filter,
+            control_rate_hz=self.config.robot.control_rate_hz,
         )
         await self.bus.start()
         self.controller = Controller.for_condition(

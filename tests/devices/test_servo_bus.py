@@ -512,9 +512,7 @@ async def drive_until(
 
 def goal_steps(frames: Sequence[GoalFrame]) -> list[int]:
     ticks = [f.goal_ticks for f in frames if all(f.torque_on)]
-    return [
-        max(abs(a - b) for a, b in zip(t, u, strict=True)) for t, u in itertools.pairwise(ticks)
-    ]
+    return [max(abs(a - b) for a, b in zip(t, u, strict=True)) for t, u in itertools.pairwise(ticks)]
 
 
 async def test_servos_whose_supply_comes_back_rejoin_the_controller_within_the_session() -> None:
