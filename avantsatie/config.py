@@ -140,6 +140,14 @@ class KeyGeometry(Model):
         return (x / norm, y / norm, z / norm)
 
 
+class PianoTwinConfig(Model):
+    """What the simulated floor piano does as a mat piano does (docs/robot.md, "The floor piano")."""
+
+    # Each step on a key and each step off it bounces this many times (off-on on a press, on-off on a
+    # release): a mat switch's contacts chatter as the foot lands and lifts.
+    chatter_bounces: Annotated[int, Field(ge=0, le=10)] = 1
+
+
 class PianoConfig(Model):
     backend: Backend = Backend.SIM
     port_pattern: str = "FloorPiano"
@@ -147,7 +155,11 @@ class PianoConfig(Model):
     lowest_note: str = "C4"
     highest_note: str = "C6"
     reconnect_poll_s: PositiveFloat = 1.0
+    # A note-on of a key within this long of that key's last event (on or off) is its switch chattering:
+    # ignored, logged as `note_ignored` with reason "chatter". A foot re-stepping one key takes longer.
+    debounce_s: Annotated[float, Field(ge=0, le=2)] = 0.25
     geometry: KeyGeometry = KeyGeometry()
+    sim: PianoTwinConfig = PianoTwinConfig()
 
     @field_validator("lowest_note", "highest_note")
     @classmethod

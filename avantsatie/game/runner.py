@@ -1,7 +1,9 @@
 """The game task: the thin asyncio shell around the pure `Game`.
 
-Notes are queued and never dropped; commands become latest-value signals (screen, robot intent),
-sounds, session events and one pending timer on the shared clock.
+Notes are queued and never dropped, and each is judged at its arrival stamp (on the session's clock), not
+when the loop drains it: a busy loop must not move a note out of a feedback lock or a key's debounce, nor
+into one. Commands become latest-value signals (screen, robot intent), sounds, session events and one
+pending timer on the shared clock.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from collections.abc import Callable
 from avantsatie.clock import Clock
 from avantsatie.game.measures import LevelMeasures
 from avantsatie.game.session import SessionLog
+from avantsatie.game.session_clock import SessionClock
 from avantsatie.game.state import (
     Begin,
     CheckAbandoned,
@@ -70,6 +73,11 @@ class GameRunner:
         """End `run()` where the game stands (the operator aborts); events queued before are handled."""
         self._events.put_nowait(_STOP)  # type: ignore[arg-type]
 
+    def _arrival(self, event: NoteEvent) -> float:
+        """When a note arrived, in game time (its stamp is on the process clock); never later than now."""
+        stamp = self.clock.at(event.t) if isinstance(self.clock, SessionClock) else event.t
+        return min(stamp, self.clock.now())
+
     async def _fire_at(self, schedule: Schedule) -> None:
         await self.clock.sleep_until(schedule.at_s)
         self._events.put_nowait(TimerFired(schedule.token))
@@ -123,7 +131,8 @@ class GameRunner:
                     return self.measures
                 if isinstance(event, NoteEvent) and event.on:
                     logger.debug("piano: %s on channel %d", note_name(event.note), event.channel)
-                if self._execute(self.game.handle(event, self.clock.now())):
+                now = self._arrival(event) if isinstance(event, NoteEvent) else self.clock.now()
+                if self._execute(self.game.handle(event, now)):
                     return self.measures
                 self._watch()
         finally:

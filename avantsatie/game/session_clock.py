@@ -32,6 +32,11 @@ class SessionClock:
         base = self._paused_at if self._paused_at is not None else self.base.now()
         return base - self._origin - self._paused_total
 
+    def at(self, base_t: float) -> float:
+        """The session time of a moment on the base clock (a note's arrival stamp)."""
+        base = min(base_t, self._paused_at) if self._paused_at is not None else base_t
+        return base - self._origin - self._paused_total
+
     def pause(self) -> None:
         if self._paused_at is None:
             self._paused_at = self.base.now()

@@ -139,6 +139,7 @@ class Game:
         self._token = 0
         self._lock_until = float("-inf")
         self._last_press_at = float("-inf")
+        self._key_event_at: dict[int, float] = {}  # each key's last note-on or note-off (debounce)
         self._guessing_since: float | None = None
         self._start_pc = parse_pitch_class(game.start_pitch_class)
         self._page = 0
@@ -306,13 +307,21 @@ class Game:
         )
 
     def _on_note(self, out: list[Command], event: NoteEvent, now: float) -> None:
+        """`now` is the note's arrival (the runner judges each note by when it arrived, not by when the
+        loop got to it)."""
+        listened = not self.piano.channel or event.channel == self.piano.channel
+        last_event_at = self._key_event_at.get(event.note, float("-inf"))
+        if listened:
+            self._key_event_at[event.note] = now
         if not event.on:
             out.append(Log("key_release", now, {"note": event.note, "channel": event.channel}))
             return
-        if self.piano.channel and event.channel != self.piano.channel:
+        if not listened:
             return self._ignore(
                 out, event, now, f"channel {event.channel} (listening to {self.piano.channel})"
             )
+        if now - last_event_at < self.piano.debounce_s:
+            return self._ignore(out, event, now, "chatter")  # the key's switch bouncing, not a step
         if not self.piano.lowest_midi <= event.note <= self.piano.highest_midi:
             return self._ignore(out, event, now, "outside the piano's range")
         if now - self._last_press_at < self.cfg.simultaneous_window_s:

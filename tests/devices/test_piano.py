@@ -10,7 +10,7 @@ import mido
 import pytest
 
 from avantsatie.clock import MonotonicClock
-from avantsatie.config import PianoConfig
+from avantsatie.config import PianoConfig, PianoTwinConfig
 from avantsatie.devices.piano import sim as sim_piano
 from avantsatie.devices.piano.factory import mido_backend, open_piano
 from avantsatie.devices.piano.midi import PianoInput, find_port, to_note_event
@@ -39,6 +39,8 @@ class Recorder:
 
 
 def config(**changes: object) -> PianoConfig:
+    """Clean switches unless a test asks for chatter (the twin's default bounces once per step)."""
+    changes = {"sim": PianoTwinConfig(chatter_bounces=0), **changes}
     return PianoConfig(reconnect_poll_s=0.02).model_copy(update=changes)
 
 
@@ -160,3 +162,56 @@ async def test_a_note_is_stamped_when_it_arrives_not_when_the_loop_drains_it() -
     task.cancel()
     await asyncio.gather(task, return_exceptions=True)
     assert rec.notes == [NoteEvent(60, 100, 1, True, 1.25)]
+
+
+async def test_the_twins_mat_switches_chatter_as_the_foot_lands_and_lifts() -> None:
+    rec = Recorder()
+    piano = open_piano(config(sim=PianoTwinConfig()), MonotonicClock(), rec.note, rec.on_status)
+    task = asyncio.create_task(piano.run())
+    try:
+        await rec.wait(lambda: piano.connected)
+        sim_piano.press(64)
+        sim_piano.release(64)
+        await rec.wait(lambda: len(rec.notes) == 6)
+    finally:
+        task.cancel()
+        await asyncio.gather(task, return_exceptions=True)
+    # on, off-on (landing); off, on-off (lifting): two note-ons that are no step
+    assert [n.on for n in rec.notes] == [True, False, True, False, True, False]
+
+
+async def test_a_re_enumeration_inside_one_poll_is_detected_and_the_port_re_opened() -> None:
+    rec = Recorder()
+    piano = open_piano(config(reconnect_poll_s=0.05), MonotonicClock(), rec.note, rec.on_status)
+    task = asyncio.create_task(piano.run())
+    try:
+        await rec.wait(lambda: piano.connected)
+        sim_piano.reenumerate()  # the same name, listed throughout; the open handle is dead
+        assert not sim_piano.press(60) or not rec.notes  # nothing reaches the dead handle
+        await rec.wait(lambda: len(rec.status) >= 3)
+        assert [c for c, _ in rec.status] == [True, False, True] and "re-enumerated" in rec.status[1][1]
+        sim_piano.press(62)
+        await rec.wait(lambda: any(n.note == 62 for n in rec.notes))
+    finally:
+        task.cancel()
+        await asyncio.gather(task, return_exceptions=True)
+
+
+def test_alsa_tells_a_re_enumerated_device_by_its_usb_address(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from avantsatie.devices.piano.midi import alsa_port_identity
+
+    (tmp_path / "seq").mkdir()
+    (tmp_path / "card1").mkdir()
+    (tmp_path / "seq" / "clients").write_text(
+        'Client info\nClient   0 : "System" [Kernel]\nClient  20 : "FloorPiano" [Kernel card=1]\n'
+        '  Port   0 : "FloorPiano MIDI 1" (RWeX)\n'
+    )
+    (tmp_path / "card1" / "usbbus").write_text("001/007\n")
+    name = "FloorPiano:FloorPiano MIDI 1 20:0"
+    before = alsa_port_identity(name, tmp_path)
+    (tmp_path / "card1" / "usbbus").write_text("001/008\n")  # the same card, enumerated again
+    assert before == (20, 1, "001/007") and alsa_port_identity(name, tmp_path) == (20, 1, "001/008")
+    (tmp_path / "seq" / "clients").write_text('Client  20 : "FloorPiano" [Kernel Legacy]\n')
+    assert alsa_port_identity(name, tmp_path) == (20, 1, "001/008")  # card 1's clients are 20–23
+    assert alsa_port_identity("no client numbers", tmp_path) is None
+    assert alsa_port_identity(name, tmp_path / "missing") is None

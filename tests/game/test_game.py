@@ -8,7 +8,7 @@ from avantsatie.config import Condition, GameConfig, PianoConfig, load_config
 from avantsatie.game.assess import Assessment, assess
 from avantsatie.game.measures import recount
 from avantsatie.game.state import Game, PlayNote
-from avantsatie.messages import Expression, GazeKind, ScreenKind
+from avantsatie.messages import Expression, GazeKind, NoteEvent, ScreenKind
 from avantsatie.music.scores import Part, Piece, load_pieces
 from avantsatie.notes import parse_note
 from tests.game.driver import Driver
@@ -218,3 +218,24 @@ def test_measures_count_guessing_time_only_and_match_the_event_recount() -> None
 def test_game_config_defaults_are_documented_values() -> None:
     assert GameConfig().hot_threshold_semitones == 2
     assert PianoConfig().lowest_note == "C4"
+
+
+def test_a_keys_chatter_is_ignored_not_a_new_guess() -> None:
+    d = to_guessing(new_game())
+    d.press(F4, hold_s=GAME.feedback_delay_s + 0.3)  # a wrong guess; the player stands past the lock
+    # the mat switch bounces as the foot lifts (off, on, off within a few milliseconds): the on is no step
+    bounce = d.game.handle(NoteEvent(F4, 64, 1, True, d.now + 0.004), d.now + 0.004)
+    assert [(log.type, log.fields.get("reason")) for log in bounce if hasattr(log, "fields")] == [
+        ("note_ignored", "chatter")
+    ]
+    d.wait(0.3)
+    step = d.game.handle(NoteEvent(F4, 64, 1, True, d.now), d.now)  # stepping on it again, 0.3 s later
+    assert "guess" in [getattr(log, "type", None) for log in step]
+
+
+def test_a_bounce_right_after_a_step_is_chatter_whatever_other_window_it_falls_in() -> None:
+    d = to_guessing(new_game(simultaneous_window_s=0.0))
+    d.press(F4)  # on and off at once: the landing
+    logs = d.game.handle(NoteEvent(F4, 90, 1, True, d.now + 0.01), d.now + 0.01)
+    ignored = [log for log in logs if log.type == "note_ignored"]
+    assert ignored and ignored[0].fields["reason"] == "chatter"

@@ -52,3 +52,38 @@ async def test_a_scripted_piano_drives_the_game_through_the_real_input(tmp_path:
     assert ignored[0]["name"] == "E4" and "waiting for a D" in ignored[0]["reason"]
     assert [e["name"] for e in events if e["type"] == "start_key"] == ["D4"]
     assert played == [parse_note("E4"), parse_note("D4")]  # the echo of each step
+
+
+async def test_notes_are_judged_at_their_arrival_stamps_not_when_the_loop_drains_them(tmp_path: Path) -> None:
+    from avantsatie.clock import ManualClock
+    from avantsatie.game.session_clock import SessionClock
+    from avantsatie.messages import NoteEvent
+
+    config = load_config()
+    base = ManualClock()
+    clock = SessionClock(base)
+    session = SessionLog.create(tmp_path, "stamps", "erik", None, config.digest)
+    runner = GameRunner(
+        Game(load_pieces(config), config.game, config.piano, config.study.condition),
+        clock,
+        session,
+        Latest(ScreenState(ScreenKind.START)),
+        Latest(RobotIntent()),
+        lambda note, duration: None,
+    )
+    await base.advance(1.0)
+    runner.note(NoteEvent(parse_note("E4"), 90, 1, True, base.now()))  # the wrong key …
+    await base.advance(0.5)
+    runner.note(NoteEvent(parse_note("D4"), 90, 1, True, base.now()))  # … then, half a second on, a D
+    await base.advance(2.0)  # the loop was busy: both are drained two seconds later, together
+    task = asyncio.create_task(runner.run())
+    try:
+        await base.advance(0.01)
+    finally:
+        runner.stop()
+        await asyncio.wait_for(task, 5)
+        session.close()
+    events = read_events(session.folder)
+    ignored = [e for e in events if e["type"] == "note_ignored"]
+    assert [e["name"] for e in ignored] == ["E4"] and ignored[0]["t"] == 1.0  # not "simultaneous" with it
+    assert [(e["name"], e["t"]) for e in events if e["type"] == "start_key"] == [("D4", 1.5)]

@@ -8,7 +8,7 @@ import mido
 
 from avantsatie.clock import Clock
 from avantsatie.config import Backend, PianoConfig
-from avantsatie.devices.piano.midi import PianoInput
+from avantsatie.devices.piano.midi import PianoInput, alsa_port_identity
 from avantsatie.messages import NoteEvent
 
 REAL_BACKEND = "mido.backends.rtmidi"
@@ -28,5 +28,11 @@ def open_piano(
     on_note: Callable[[NoteEvent], None],
     on_status: Callable[[bool, str], None],
 ) -> PianoInput:
-    """The piano input on the backend the config names."""
-    return PianoInput(config, clock, on_note, on_status, mido_backend(config.backend))
+    """The piano input on the backend the config names; the twin gets its `[piano.sim]` switches."""
+    backend = mido_backend(config.backend)
+    module = backend.module
+    configure = getattr(module, "configure", None)
+    if config.backend == Backend.SIM and configure is not None:
+        configure(chatter_bounces=config.sim.chatter_bounces)
+    identity = getattr(module, "port_identity", alsa_port_identity)
+    return PianoInput(config, clock, on_note, on_status, backend, identity)
