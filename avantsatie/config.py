@@ -480,12 +480,30 @@ class ServosConfig(Model):
         return tuple(j for j in self.joints if isinstance(j, AdelinoJointConfig))
 
 
+class CameraTwinConfig(Model):
+    """What the simulated webcam gives, which need not be what was asked (0: as asked)."""
+
+    width: Annotated[int, Field(ge=0)] = 0
+    height: Annotated[int, Field(ge=0)] = 0
+    fps: NonNegativeFloat = 0.0
+    fourcc: Annotated[str, Field(min_length=4, max_length=4)] = "MJPG"
+    # The share of frames the camera drops (a USB-2 bus that cannot keep up).
+    frame_loss: Annotated[float, Field(ge=0, lt=1)] = 0.0
+
+
 class CameraConfig(Model):
     backend: Backend = Backend.SIM
+    # A device index (0 = the first webcam), a device path (/dev/video2, or the stable
+    # /dev/v4l/by-id/… name), or a video file's path.
     device: int | str = 0
     width: Annotated[int, Field(gt=0)] = 1280
     height: Annotated[int, Field(gt=0)] = 720
     fps: PositiveFloat = 30.0
+    # Exposure through OpenCV's properties: the camera's own auto exposure, or a fixed `exposure` in the
+    # driver's units (V4L2: 100 µs steps) for a dark, projector-lit room.
+    auto_exposure: bool = True
+    exposure: PositiveFloat | None = None
+    sim: CameraTwinConfig = CameraTwinConfig()
     position_m: Vec3 = (0.0, 2.2, -1.5)
     yaw_deg: float = 0.0
     pitch_deg: float = -6.0
@@ -495,6 +513,12 @@ class CameraConfig(Model):
     detect_scale: Annotated[float, Field(gt=0, le=1)] = 0.85
     filter_min_cutoff_hz: PositiveFloat = 1.0
     filter_beta: NonNegativeFloat = 0.5
+
+    @model_validator(mode="after")
+    def _exposure(self) -> CameraConfig:
+        if not self.auto_exposure and self.exposure is None:
+            raise ValueError("auto_exposure is false but no exposure is set (expected exposure = a value)")
+        return self
 
 
 class ScreenConfig(Model):

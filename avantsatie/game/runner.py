@@ -1,14 +1,15 @@
 """The game task: the thin asyncio shell around the pure `Game`.
 
-Notes are queued and never dropped, and each is judged at its arrival stamp (on the session's clock), not
-when the loop drains it: a busy loop must not move a note out of a feedback lock or a key's debounce, nor
-into one. Commands become latest-value signals (screen, robot intent), sounds, session events and one
+Notes are queued and never dropped, and each is judged at its arrival stamp (re-stamped on the session's
+clock), not when the loop drains it: a busy loop must not move a note out of a feedback lock or a key's
+debounce, nor into one. The session's events are written when handled, so they stay in time order. Commands become latest-value signals (screen, robot intent), sounds, session events and one
 pending timer on the shared clock.
 """
 
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import logging
 from collections.abc import Callable
 
@@ -131,8 +132,9 @@ class GameRunner:
                     return self.measures
                 if isinstance(event, NoteEvent) and event.on:
                     logger.debug("piano: %s on channel %d", note_name(event.note), event.channel)
-                now = self._arrival(event) if isinstance(event, NoteEvent) else self.clock.now()
-                if self._execute(self.game.handle(event, now)):
+                if isinstance(event, NoteEvent):  # judged at its arrival, logged now (the log stays in order)
+                    event = dataclasses.replace(event, t=self._arrival(event))
+                if self._execute(self.game.handle(event, self.clock.now())):
                     return self.measures
                 self._watch()
         finally:

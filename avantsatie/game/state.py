@@ -307,12 +307,13 @@ class Game:
         )
 
     def _on_note(self, out: list[Command], event: NoteEvent, now: float) -> None:
-        """`now` is the note's arrival (the runner judges each note by when it arrived, not by when the
-        loop got to it)."""
+        """Judged at the note's arrival (`event.t`, on the game's clock: the runner re-stamps it), not at
+        `now`, when the loop got to it; logged at `now`."""
+        at = min(event.t, now)
         listened = not self.piano.channel or event.channel == self.piano.channel
         last_event_at = self._key_event_at.get(event.note, float("-inf"))
         if listened:
-            self._key_event_at[event.note] = now
+            self._key_event_at[event.note] = at
         if not event.on:
             out.append(Log("key_release", now, {"note": event.note, "channel": event.channel}))
             return
@@ -320,14 +321,14 @@ class Game:
             return self._ignore(
                 out, event, now, f"channel {event.channel} (listening to {self.piano.channel})"
             )
-        if now - last_event_at < self.piano.debounce_s:
+        if at - last_event_at < self.piano.debounce_s:
             return self._ignore(out, event, now, "chatter")  # the key's switch bouncing, not a step
         if not self.piano.lowest_midi <= event.note <= self.piano.highest_midi:
             return self._ignore(out, event, now, "outside the piano's range")
-        if now - self._last_press_at < self.cfg.simultaneous_window_s:
+        if at - self._last_press_at < self.cfg.simultaneous_window_s:
             return self._ignore(out, event, now, "simultaneous with the previous key")
-        self._last_press_at = now
-        if now < self._lock_until:
+        self._last_press_at = at
+        if at < self._lock_until:
             return self._ignore(out, event, now, "feedback lock")
         if self.echo_player_notes:
             out.append(PlayNote(event.note, ECHO_S))
@@ -376,7 +377,7 @@ class Game:
             self.measures[self.level] = replace(m, correct=m.correct + 1)
             self.phase = Phase.CORRECT_FEEDBACK
             self._robot(out, now, nod=True, expression=expression, gaze=FACE)
-            self._lock_until = now + self.cfg.feedback_delay_s
+            self._lock_until = min(event.t, now) + self.cfg.feedback_delay_s
             self._schedule(out, now + self.cfg.feedback_delay_s)
         else:
             hot = result is Assessment.HOT
@@ -385,7 +386,7 @@ class Game:
                 m, wrong_hot=m.wrong_hot + hot, wrong_cold=m.wrong_cold + (not hot)
             )
             self._robot(out, now, expression=expression, gaze=FACE)
-            self._lock_until = now + self.cfg.feedback_lock_s
+            self._lock_until = min(event.t, now) + self.cfg.feedback_lock_s
 
     def _note_repeat(self, out: list[Command], event: NoteEvent, now: float) -> None:
         notes = self.screen.notes
@@ -416,7 +417,7 @@ class Game:
             self._level_complete(out, now)
         else:
             self.phase = Phase.CORRECT_FEEDBACK  # the nod first, then the next part
-            self._lock_until = now + self.cfg.feedback_delay_s
+            self._lock_until = min(event.t, now) + self.cfg.feedback_delay_s
             self._schedule(out, now + self.cfg.feedback_delay_s)
 
     # ---- timers --------------------------------------------------------------------------

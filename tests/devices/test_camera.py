@@ -17,7 +17,8 @@ from avantsatie.config import Backend, CameraConfig, load_config
 from avantsatie.devices.camera.faces import FaceDetector
 from avantsatie.devices.camera.factory import open_camera_source
 from avantsatie.devices.camera.model import CameraModel
-from avantsatie.devices.camera.opencv import OpenCVCamera
+from avantsatie.devices.camera.mode import CameraMode
+from avantsatie.devices.camera.opencv import OpenCVCamera, device_kind
 from avantsatie.devices.camera.sim import SimCamera
 
 
@@ -198,15 +199,81 @@ def test_a_video_file_plays_in_a_loop_in_its_own_thread(tmp_path: Path) -> None:
     assert all(len(detector.detect(frame)) == 1 for frame in frames if frame is not None)
 
 
-def test_frames_of_another_size_are_resized_to_the_configured_one(
-    tmp_path: Path, caplog: pytest.LogCaptureFixture
-) -> None:
+def test_frames_keep_the_size_the_camera_gives(tmp_path: Path) -> None:
     path = tmp_path / "small.avi"
     write_video(path, [np.full((240, 320, 3), 90, np.uint8)] * 3)
-    with caplog.at_level(logging.WARNING), OpenCVCamera(file_config(path)) as source:
+    with OpenCVCamera(file_config(path)) as source:
         frame = grab_within(source)
+        assert source.mode is not None and (source.mode.width_px, source.mode.height_px) == (320, 240)
+    assert frame is not None and frame.shape == (240, 320, 3)  # 4:3 stays 4:3, never stretched
+
+
+class StandInCapture:
+    """A webcam as OpenCV's V4L2 backend shows it: takes what it can of what is asked, says what it gives."""
+
+    def __init__(self, gives: dict[int, float], opened: bool = True) -> None:
+        self.props: dict[int, float] = {}
+        self.gives = gives
+        self.opened = opened
+        self.asked: list[tuple[int, float]] = []
+        self.source: object = None
+        self.api = -1
+
+    def __call__(self, source: object, api: int) -> StandInCapture:
+        self.source, self.api = source, api
+        return self
+
+    def isOpened(self) -> bool:  # noqa: N802 - OpenCV's name
+        return self.opened
+
+    def set(self, prop: int, value: float) -> bool:
+        self.asked.append((prop, value))
+        self.props[prop] = self.gives.get(prop, value)
+        return True
+
+    def get(self, prop: int) -> float:
+        return self.props.get(prop, self.gives.get(prop, 0.0))
+
+    def read(self) -> tuple[bool, np.ndarray]:
+        time.sleep(0.01)
+        w, h = int(self.get(cv2.CAP_PROP_FRAME_WIDTH)), int(self.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        return True, np.zeros((h, w, 3), np.uint8)
+
+    def release(self) -> None:
+        pass
+
+
+def test_a_device_path_is_opened_through_v4l2_asking_mjpg_and_what_it_gives_is_read_back(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    yuyv = cv2.VideoWriter.fourcc(*"YUYV")
+    capture = StandInCapture({cv2.CAP_PROP_FRAME_WIDTH: 640, cv2.CAP_PROP_FRAME_HEIGHT: 480,
+                              cv2.CAP_PROP_FPS: 10.0, cv2.CAP_PROP_FOURCC: yuyv})  # fmt: skip
+    config = CameraConfig(backend=Backend.REAL, device="/dev/null", auto_exposure=False, exposure=120.0)
+    with caplog.at_level(logging.INFO), OpenCVCamera(config, open_capture=capture) as source:
+        frame = grab_within(source)
+    assert capture.source == "/dev/null" and capture.api == cv2.CAP_V4L2  # a path, as a device
+    assert capture.asked[0] == (cv2.CAP_PROP_FOURCC, cv2.VideoWriter.fourcc(*"MJPG"))  # MJPG asked first
+    assert (cv2.CAP_PROP_FRAME_WIDTH, 1280) in capture.asked and (cv2.CAP_PROP_FPS, 30.0) in capture.asked
+    assert (cv2.CAP_PROP_AUTO_EXPOSURE, 1.0) in capture.asked and (cv2.CAP_PROP_EXPOSURE, 120.0) in capture.asked
+    assert source.mode == CameraMode(640, 480, 10.0, "YUYV")
     assert frame is not None and frame.shape == (480, 640, 3)
-    assert "frames are 320×240, resizing to the configured 640×480" in caplog.text
+    assert "gives 640×480 YUYV at 10 fps" in caplog.text
+    assert "gives 10 fps (expected at least 20" in caplog.text and "sends YUYV, not the MJPG" in caplog.text
+    assert "not the 1280×720 asked" in caplog.text
+
+
+def test_a_missing_device_path_is_waited_for_not_played_as_a_file(caplog: pytest.LogCaptureFixture) -> None:
+    config = CameraConfig(backend=Backend.REAL, device="/dev/v4l/by-id/usb-none-video-index0")
+    assert device_kind(config.device) == "device" and device_kind(3) == device_kind("3") == "index"
+    with caplog.at_level(logging.WARNING), OpenCVCamera(config, reconnect_s=0.05) as source:
+        assert source.grab(timeout_s=0.2) is None
+    assert "no such device (unplugged?)" in caplog.text
+
+
+def test_a_fixed_exposure_needs_its_value() -> None:
+    with pytest.raises(ValueError, match="no exposure is set"):
+        CameraConfig(auto_exposure=False)
 
 
 def test_a_missing_camera_is_reported_and_reconnected_when_it_appears(

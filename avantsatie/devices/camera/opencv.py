@@ -1,20 +1,48 @@
-"""The real webcam: a device index or a video file, read by its own capture thread."""
+"""The real webcam: a device index or path, or a video file, read by its own capture thread.
+
+A device (an index, /dev/video2, or a stable /dev/v4l/by-id/… name, which survives two cameras swapping
+their indices) is opened through V4L2 and asked for MJPG at the configured size and fps, with the
+configured exposure (`auto_exposure`, or a fixed `exposure`); what it really gives is read back, logged
+and kept as `mode` (mode.py says what is wrong with it). Frames are passed on as they are, never
+stretched to the configured size.
+"""
 
 from __future__ import annotations
 
 import logging
+import os
+import stat
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
 
 from avantsatie.config import CameraConfig
+from avantsatie.devices.camera.mode import WANTED_FOURCC, CameraMode, fourcc_text, mode_warnings
 
 logger = logging.getLogger(__name__)
 
 RECONNECT_S = 1.0  # how long the capture thread waits before it tries to open the camera again
+# OpenCV's V4L2 backend takes V4L2's own values for auto exposure (1 manual, 3 aperture priority); older
+# builds took 0.25 and 0.75. Both are tried, and what the camera reports is logged.
+AUTO_EXPOSURE_VALUES = {True: (3.0, 0.75), False: (1.0, 0.25)}
+
+
+def device_kind(device: int | str) -> str:
+    """ "index", "device" (a path to a video device, present or not yet plugged) or "file"."""
+    if isinstance(device, int) or device.isdigit():
+        return "index"
+    path = Path(device)
+    if str(path).startswith("/dev/"):
+        return "device"
+    try:
+        return "device" if stat.S_ISCHR(os.stat(path).st_mode) else "file"
+    except OSError:
+        return "file"
 
 
 class OpenCVCamera:
@@ -23,17 +51,29 @@ class OpenCVCamera:
     The thread is the only owner of the `cv2.VideoCapture`: it reads continuously and keeps just
     the newest frame, so a slow consumer never sees stale frames. When the camera disappears
     (open or read fails) it logs the reason, waits and reopens it; a video file is reopened at its
-    end, so it plays in a loop, paced at `fps` times `speed` (a webcam paces itself). Frames not
-    of the configured size are resized to it, since the camera model assumes that size.
+    end, so it plays in a loop, paced at `fps` times `speed` (a webcam paces itself). Frames keep
+    the size the camera gives (`mode`); the tracker models the frame it gets.
+    `open_capture(source, api)` makes the `cv2.VideoCapture` (a test passes a stand-in).
     """
 
-    def __init__(self, config: CameraConfig, *, speed: float = 1.0, reconnect_s: float = RECONNECT_S) -> None:
+    def __init__(
+        self,
+        config: CameraConfig,
+        *,
+        speed: float = 1.0,
+        reconnect_s: float = RECONNECT_S,
+        open_capture: Callable[[Any, int], Any] = cv2.VideoCapture,
+    ) -> None:
         if not speed > 0:
             raise ValueError(f"speed must be > 0, got {speed}")
+        self.config = config
         self.device = config.device
         self.size = (config.width, config.height)
         self.fps = config.fps
-        self.is_file = isinstance(config.device, str) and not config.device.isdigit()
+        self.kind = device_kind(config.device)
+        self.is_file = self.kind == "file"
+        self.mode: CameraMode | None = None  # what the camera gives, once open
+        self._open_capture = open_capture
         self._speed = speed
         self._reconnect_s = reconnect_s
         self._frame: np.ndarray | None = None
@@ -79,23 +119,62 @@ class OpenCVCamera:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def _open(self) -> cv2.VideoCapture | None:
+    def _open(self) -> Any:
         if self.is_file:
             if not Path(str(self.device)).is_file():
                 self._report_down("video file not found")
                 return None
-            capture = cv2.VideoCapture(str(self.device))
+            capture = self._open_capture(str(self.device), cv2.CAP_ANY)
         else:
-            capture = cv2.VideoCapture(int(self.device))
-            capture.set(cv2.CAP_PROP_FRAME_WIDTH, self.size[0])
-            capture.set(cv2.CAP_PROP_FRAME_HEIGHT, self.size[1])
-            capture.set(cv2.CAP_PROP_FPS, self.fps)
-            capture.set(cv2.CAP_PROP_BUFFERSIZE, 1)
+            if self.kind == "device" and not os.path.exists(str(self.device)):
+                self._report_down("no such device (unplugged?)")
+                return None
+            source = int(self.device) if self.kind == "index" else str(self.device)
+            capture = self._open_capture(source, cv2.CAP_V4L2)
+            if capture.isOpened():
+                self._ask(capture)
         if not capture.isOpened():
             capture.release()
             self._report_down("cannot be opened (unplugged, busy, or not a camera)")
             return None
+        self.mode = self._read_back(capture)
+        logger.info("camera %s: gives %s", self.device, self.mode.describe())
+        if not self.is_file:
+            for warning in mode_warnings(self.config, self.mode):
+                logger.warning("camera %s: %s", self.device, warning)
         return capture
+
+    def _ask(self, capture: Any) -> None:
+        """MJPG first (a USB-2 camera gives its full rate only compressed), then size, rate, exposure."""
+        capture.set(cv2.CAP_PROP_FOURCC, cv2.VideoWriter.fourcc(*WANTED_FOURCC))
+        capture.set(cv2.CAP_PROP_FRAME_WIDTH, self.size[0])
+        capture.set(cv2.CAP_PROP_FRAME_HEIGHT, self.size[1])
+        capture.set(cv2.CAP_PROP_FPS, self.fps)
+        capture.set(cv2.CAP_PROP_BUFFERSIZE, 1)
+        auto = self.config.auto_exposure
+        for value in AUTO_EXPOSURE_VALUES[auto]:
+            if (
+                capture.set(cv2.CAP_PROP_AUTO_EXPOSURE, value)
+                and capture.get(cv2.CAP_PROP_AUTO_EXPOSURE) == value
+            ):
+                break
+        if not auto and self.config.exposure is not None:
+            capture.set(cv2.CAP_PROP_EXPOSURE, self.config.exposure)
+        logger.info(
+            "camera %s: auto exposure %s (the camera reports %g), exposure %g",
+            self.device,
+            "on" if auto else "off",
+            capture.get(cv2.CAP_PROP_AUTO_EXPOSURE),
+            capture.get(cv2.CAP_PROP_EXPOSURE),
+        )
+
+    def _read_back(self, capture: Any) -> CameraMode:
+        return CameraMode(
+            int(capture.get(cv2.CAP_PROP_FRAME_WIDTH)),
+            int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT)),
+            float(capture.get(cv2.CAP_PROP_FPS)),
+            fourcc_text(capture.get(cv2.CAP_PROP_FOURCC)),
+        )
 
     def _report_down(self, reason: str) -> None:
         if not self._down_logged:
@@ -104,7 +183,6 @@ class OpenCVCamera:
         self._connected = False
 
     def _capture(self) -> None:
-        size_warned = False
         while not self._stopping.is_set():
             capture = self._open()
             if capture is None:
@@ -124,14 +202,6 @@ class OpenCVCamera:
                             self._report_down("read failed (camera disconnected?)")
                             self._stopping.wait(self._reconnect_s)
                         break
-                    if (frame.shape[1], frame.shape[0]) != self.size:
-                        if not size_warned:
-                            logger.warning(
-                                "camera %s: frames are %d×%d, resizing to the configured %d×%d",
-                                self.device, frame.shape[1], frame.shape[0], *self.size,
-                            )  # fmt: skip
-                            size_warned = True
-                        frame = cv2.resize(frame, self.size, interpolation=cv2.INTER_AREA)
                     if frame.ndim == 2:
                         frame = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
                     with self._changed:

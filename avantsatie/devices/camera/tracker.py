@@ -22,6 +22,7 @@ import numpy as np
 from avantsatie.clock import Clock, ticks
 from avantsatie.config import CameraConfig
 from avantsatie.devices.camera.faces import NEAR_SEARCH_MARGIN, Face, FaceDetector
+from avantsatie.devices.camera.mode import CameraMode
 from avantsatie.devices.camera.model import CameraModel, FrameSource
 from avantsatie.devices.camera.motion import MotionCue
 from avantsatie.messages import BodyMotion, FaceTarget, Vec3
@@ -163,6 +164,37 @@ class FaceTracker:
         return FaceTarget(self._estimate, t, visible=True)
 
 
+NO_FRAMES_S = 1.0  # game seconds without a frame before the camera is reported down
+
+
+class CameraState:
+    """Whether the camera delivers: down after `NO_FRAMES_S` without a frame, up at the next one."""
+
+    def __init__(self, on_status: Callable[[bool, str], None] | None) -> None:
+        self.on_status = on_status
+        self.connected: bool | None = None
+        self._last_frame_t: float | None = None
+
+    def frame(self, got: bool, t: float, mode: object = None) -> None:
+        if got:
+            self._last_frame_t = t
+            if self.connected is not True:
+                self._say(
+                    True, f"camera: {mode.describe()}" if isinstance(mode, CameraMode) else "camera: frames"
+                )
+            return
+        since = self._last_frame_t
+        if self.connected is not False and (since is None or t - since > NO_FRAMES_S):
+            self._say(False, f"camera: no frame for {NO_FRAMES_S:.0f} s (unplugged, or the wrong device)")
+            self._last_frame_t = t if since is None else since
+
+    def _say(self, connected: bool, detail: str) -> None:
+        self.connected = connected
+        (logger.info if connected else logger.warning)("%s", detail)
+        if self.on_status is not None:
+            self.on_status(connected, detail)
+
+
 class FaceTracking:
     """One frame's work, done in the worker thread: grab, detect, track; and what moved (`moving`).
 
@@ -171,6 +203,7 @@ class FaceTracking:
     """
 
     def __init__(self, config: CameraConfig) -> None:
+        self.config = config
         self.camera = CameraModel.from_config(config)
         self.detector = FaceDetector(config.detect_scale)
         self.tracker = FaceTracker.from_config(config, self.camera)
@@ -191,10 +224,7 @@ class FaceTracking:
         """Detect the faces in one frame and update the tracker with them (and `moving`)."""
         height, width = frame.shape[:2]
         if (width, height) != (self.camera.width_px, self.camera.height_px):
-            raise ValueError(
-                f"frame is {width}×{height} px (expected the configured [camera] width × height,"
-                f" {self.camera.width_px}×{self.camera.height_px})"
-            )
+            self._model_frames_of(width, height)
         self.frames += 1
         followed = self.tracker.tracked
         faces: list[Face] = []
@@ -208,6 +238,19 @@ class FaceTracking:
         self.moving = self.motion.update(frame, t)
         return self.tracker.update(faces, t)
 
+    def _model_frames_of(self, width: int, height: int) -> None:
+        """The camera gives frames of another size than configured: model those (the configured pose and
+        horizontal field of view, the frame's own size and aspect), never a stretched frame."""
+        logger.warning(
+            "face tracking: frames are %d×%d, not the configured %d×%d; modelling the camera at %d×%d",
+            width, height, self.camera.width_px, self.camera.height_px, width, height,
+        )  # fmt: skip
+        self.camera = CameraModel.from_config(
+            self.config.model_copy(update={"width": width, "height": height})
+        )
+        self.tracker.camera = self.camera
+        self.motion = MotionCue(self.camera)
+
 
 async def run_face_tracking(
     config: CameraConfig,
@@ -215,6 +258,7 @@ async def run_face_tracking(
     clock: Clock,
     publish: Callable[[FaceTarget], None],
     publish_motion: Callable[[BodyMotion], None] | None = None,
+    on_status: Callable[[bool, str], None] | None = None,
 ) -> None:
     """Track faces from `source` until cancelled, publishing every FaceTarget (a latest-value signal)
     and, to `publish_motion`, the bodies seen moving.
@@ -222,6 +266,7 @@ async def run_face_tracking(
     One frame per 1/fps game seconds on absolute deadlines of `clock`; grabbing and detection run
     in a worker thread, so the loop never blocks. When the work takes longer than a period (a slow
     CPU, or a sped-up clock) frames are skipped, never queued. Owns `source`: closes it on exit.
+    `on_status(connected, detail)` hears when frames stop for `NO_FRAMES_S` and when they come back.
     """
     tracking = await asyncio.to_thread(FaceTracking, config)  # loading the cascade would stall the loop
     logger.info(
@@ -229,8 +274,11 @@ async def run_face_tracking(
         config.width, config.height, config.fps, config.detect_scale, tracking.detector.min_face_px,
     )  # fmt: skip
     try:
+        state = CameraState(on_status)
         async for _tick in ticks(clock, 1.0 / config.fps):
+            frames = tracking.frames
             target = await asyncio.to_thread(tracking.step, source, clock.now())
+            state.frame(tracking.frames > frames, clock.now(), getattr(source, "mode", None))
             if target is not None:
                 publish(target)
             if publish_motion is not None and tracking.moving is not None:
