@@ -191,6 +191,7 @@ class App:
             servo_port=opts.servo_port,
             on_offline=self._robot_offline,
             on_online=self._robot_online,
+            on_camera=self._camera_status,
             seed=opts.seed or 0,
         )
         try:
@@ -626,6 +627,15 @@ class App:
     def _play_note(self, note: int, duration_s: float) -> None:
         if self.sound is not None:
             self.sound.play(note, duration_s)
+
+    def _camera_status(self, connected: bool, detail: str) -> None:
+        """The webcam delivers frames again, or stopped (the overlay's banner, and the session says so)."""
+        status = self.status.get()
+        self.status.set(dataclasses.replace(status, camera_connected=connected, camera_detail=detail))
+        if self.session is not None:
+            self.session.write(
+                "camera_connected" if connected else "camera_disconnected", self.clock.now(), detail=detail
+            )
 
     def _piano_status(self, connected: bool, detail: str) -> None:
         self.status.set(dataclasses.replace(self.status.get(), piano_connected=connected, detail=detail))

@@ -147,3 +147,5 @@ class DeviceStatus:
     piano_connected: bool = True
     robot_online: bool = True
     detail: str = field(default="")
+    camera_connected: bool = True  # the webcam delivers frames (the robot follows the piano without it)
+    camera_detail: str = ""

@@ -49,6 +49,7 @@ class RobotRig:
         servo_port: str | None = None,
         on_offline: Callable[[str], None] | None = None,
         on_online: Callable[[str], None] | None = None,
+        on_camera: Callable[[bool, str], None] | None = None,
         seed: int = 0,
     ) -> None:
         self.config = config
@@ -59,6 +60,7 @@ class RobotRig:
         self.servo_port = servo_port
         self.on_offline = on_offline
         self.on_online = on_online  # the device came back within the session (both servo drivers)
+        self.on_camera = on_camera  # the webcam delivers frames, or stopped (connected, detail)
         self.seed = seed
         self.face: Latest[FaceTarget | None] = Latest(None)  # the face tracker's latest, as it came
         self.player = PlayerEstimate.from_config(config)  # … fused with the piano: what the gaze follows
@@ -125,7 +127,9 @@ class RobotRig:
             (self.controller.run(), "controller"),
             (self.bus.run_status_polls(), "servo-status"),
             (
-                run_face_tracking(self.config.camera, source, self.clock, self.face_seen, self.player.motion),
+                run_face_tracking(
+                    self.config.camera, source, self.clock, self.face_seen, self.player.motion, self.on_camera
+                ),
                 "face-tracking",
             ),
         ]

@@ -2,8 +2,9 @@
 
 Notes are queued and never dropped, and each is judged at its arrival stamp (re-stamped on the session's
 clock), not when the loop drains it: a busy loop must not move a note out of a feedback lock or a key's
-debounce, nor into one. The session's events are written when handled, so they stay in time order. Commands become latest-value signals (screen, robot intent), sounds, session events and one
-pending timer on the shared clock.
+debounce, nor into one. The session's events are written when handled, so they stay in time order.
+Commands become latest-value signals (screen, robot intent), sounds, session events and one pending timer
+on the shared clock.
 """
 
 from __future__ import annotations

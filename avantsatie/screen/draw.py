@@ -490,6 +490,16 @@ def draw_robot_offline(c: Canvas) -> None:
     c.text(c.texts.text("overlays.robot_offline"), banner.inflate(-2 * c.margin, -c.px(16)), max_px=54)
 
 
+def draw_camera_down(c: Canvas) -> None:
+    """The camera gives no picture: the game goes on (the robot follows the piano); a banner says so (what
+    went wrong is for the staff: the session's events and the log say it)."""
+    banner = pygame.Rect(0, c.content_bottom + c.px(8), c.w, c.h - c.content_bottom - c.px(8))
+    pygame.draw.rect(c.surface, (70, 52, 30), banner)
+    pygame.draw.line(c.surface, GOLD, banner.topleft, banner.topright, c.px(5))
+    c.mark("banner", banner)
+    c.text(c.texts.text("overlays.camera_down"), banner.inflate(-2 * c.margin, -c.px(16)), max_px=54)
+
+
 def draw_screen(
     surface: pygame.Surface,
     state: ScreenState,
@@ -508,6 +518,8 @@ def draw_screen(
         draw_piano_disconnected(canvas, status.detail)
     if not status.robot_online:
         draw_robot_offline(canvas)
+    elif not status.camera_connected:  # the same band: the robot's state first
+        draw_camera_down(canvas)
     return Drawn(screen_items, canvas.placed, canvas.overflows)
 
 

@@ -147,6 +147,13 @@ def sample_states(config: Config, pieces: tuple[Piece, ...]) -> list[Sample]:
     samples.append(Sample("overlay_robot_offline", guessing, DeviceStatus(robot_online=False)))
     samples.append(
         Sample(
+            "overlay_camera_down",
+            guessing,
+            DeviceStatus(camera_connected=False, camera_detail="camera: no frame for 1 s"),
+        )
+    )
+    samples.append(
+        Sample(
             "overlay_both",
             ScreenState(
                 ScreenKind.REPEAT,

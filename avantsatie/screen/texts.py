@@ -77,6 +77,7 @@ SCHEMA: dict[str, dict[str, Slot]] = {
         "piano_disconnected": _slot(),
         "piano_disconnected_body": _slot(),
         "robot_offline": _slot(),
+        "camera_down": _slot(),
     },
     "operator": {
         "paused": _slot(),

@@ -16,8 +16,8 @@ from hypothesis import strategies as st
 from avantsatie.config import Backend, CameraConfig, load_config
 from avantsatie.devices.camera.faces import FaceDetector
 from avantsatie.devices.camera.factory import open_camera_source
-from avantsatie.devices.camera.model import CameraModel
 from avantsatie.devices.camera.mode import CameraMode
+from avantsatie.devices.camera.model import CameraModel
 from avantsatie.devices.camera.opencv import OpenCVCamera, device_kind
 from avantsatie.devices.camera.sim import SimCamera
 
@@ -223,7 +223,7 @@ class StandInCapture:
         self.source, self.api = source, api
         return self
 
-    def isOpened(self) -> bool:  # noqa: N802 - OpenCV's name
+    def isOpened(self) -> bool:
         return self.opened
 
     def set(self, prop: int, value: float) -> bool:
@@ -255,7 +255,10 @@ def test_a_device_path_is_opened_through_v4l2_asking_mjpg_and_what_it_gives_is_r
     assert capture.source == "/dev/null" and capture.api == cv2.CAP_V4L2  # a path, as a device
     assert capture.asked[0] == (cv2.CAP_PROP_FOURCC, cv2.VideoWriter.fourcc(*"MJPG"))  # MJPG asked first
     assert (cv2.CAP_PROP_FRAME_WIDTH, 1280) in capture.asked and (cv2.CAP_PROP_FPS, 30.0) in capture.asked
-    assert (cv2.CAP_PROP_AUTO_EXPOSURE, 1.0) in capture.asked and (cv2.CAP_PROP_EXPOSURE, 120.0) in capture.asked
+    assert (cv2.CAP_PROP_AUTO_EXPOSURE, 1.0) in capture.asked and (
+        cv2.CAP_PROP_EXPOSURE,
+        120.0,
+    ) in capture.asked
     assert source.mode == CameraMode(640, 480, 10.0, "YUYV")
     assert frame is not None and frame.shape == (480, 640, 3)
     assert "gives 640×480 YUYV at 10 fps" in caplog.text

@@ -12,11 +12,18 @@ import numpy as np
 import pytest
 
 from avantsatie.clock import ManualClock
-from avantsatie.config import CameraConfig, load_config
+from avantsatie.config import CameraConfig, CameraTwinConfig, load_config
 from avantsatie.devices.camera.faces import EYE_LINE_FRACTION, Face
+from avantsatie.devices.camera.mode import CameraMode
 from avantsatie.devices.camera.model import CameraModel
 from avantsatie.devices.camera.sim import SimCamera
-from avantsatie.devices.camera.tracker import FaceTracker, FaceTracking, OneEuroFilter, run_face_tracking
+from avantsatie.devices.camera.tracker import (
+    CameraState,
+    FaceTracker,
+    FaceTracking,
+    OneEuroFilter,
+    run_face_tracking,
+)
 from avantsatie.messages import FaceTarget
 
 FPS = 30.0
@@ -229,10 +236,39 @@ def test_a_walking_player_is_followed_with_little_lag_and_jitter() -> None:
     assert tracking.full_searches <= 3  # after finding the face, only the region around it is searched
 
 
-def test_frames_of_the_wrong_size_are_refused() -> None:
-    tracking = FaceTracking(LEVEL)
-    with pytest.raises(ValueError, match=r"frame is 640×480 px \(expected the configured \[camera\]"):
-        tracking.track(np.zeros((480, 640, 3), np.uint8), 0.0)
+def test_a_camera_that_gives_4_3_where_16_9_was_asked_is_modelled_as_it_is_not_stretched() -> None:
+    """The twin gives 640×480 for the asked 1280×720: the tracker models the frame it gets (4:3 stays 4:3)
+    and finds the player where they are."""
+    asked = LEVEL.model_copy(update={"width": 1280, "height": 720})
+    gives = asked.model_copy(update={"sim": CameraTwinConfig(width=640, height=480, fps=15.0, fourcc="YUYV")})
+    head = (0.35, 1.45, 1.6)
+    camera = SimCamera(gives, lambda: head)
+    assert camera.mode == CameraMode(640, 480, 15.0, "YUYV")
+    tracking = FaceTracking(asked)
+    targets = []
+    for i in range(12):
+        target = tracking.step(camera, i / FPS)  # grabs at 30 fps: half of them find no new frame
+        targets.append(target)
+    assert (tracking.camera.width_px, tracking.camera.height_px) == (640, 480) and tracking.frames == 6
+    last = targets[-1]
+    assert last is not None and last.visible
+    assert float(np.linalg.norm(np.subtract(last.position_m, head))) < 0.1
+
+
+def test_the_twin_loses_frames_and_the_camera_state_says_when_none_come() -> None:
+    lossy = LEVEL.model_copy(update={"sim": CameraTwinConfig(frame_loss=0.5)})
+    camera = SimCamera(lossy, lambda: None, seed=3)
+    got = sum(camera.grab() is not None for _ in range(200))
+    assert 70 < got < 130 and camera.lost_frames == 200 - got
+    said: list[tuple[bool, str]] = []
+    state = CameraState(lambda up, detail: said.append((up, detail)))
+    state.frame(True, 0.0, CameraMode(640, 480, 30.0, "MJPG"))
+    state.frame(False, 0.5)  # a frame missed: nothing to say yet
+    state.frame(False, 1.2)
+    state.frame(False, 1.3)
+    state.frame(True, 1.4)
+    assert [up for up, _ in said] == [True, False, True]
+    assert said[0][1] == "camera: 640×480 MJPG at 30 fps" and "no frame for 1 s" in said[1][1]
 
 
 # --- The asyncio task ---------------------------------------------------------------------------

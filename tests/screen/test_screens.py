@@ -164,6 +164,9 @@ def test_overlays_cover_any_screen(samples: list[Sample]) -> None:
     assert plain.overlay == []
     assert "The piano is disconnected" in _texts_of(down) and "port gone" in _texts_of(down)
     assert "Adelino is resting" in _texts_of(offline) and "disconnected" not in _texts_of(offline)
+    blind = DeviceStatus(camera_connected=False, camera_detail="camera: no frame for 1 s")
+    _, camera = _draw((1920, 1080), Sample("s", state, blind), texts)
+    assert "Adelino cannot see" in _texts_of(camera) and "resting" not in _texts_of(camera)
 
 
 def test_text_colours_stand_out_from_the_background() -> None:

@@ -9,6 +9,10 @@ pitched away is foreshortened, and one turned further than a frontal face shows 
 of the head towards the lens) is drawn as hair, not as a face. Sensor noise is added per frame. So
 `--sim` exercises the real Haar detector and tracker on frames that look, at the pixel level, like a
 webcam's, and the detector loses a player who looks down at the keys as it would lose a real one.
+
+Like a real webcam it need not give what was asked (`[camera.sim]`): another size (rendered at it, with
+the configured horizontal field of view, as a 4:3 sensor's mode shows), another pixel format and rate
+(reported in `mode`; a slower camera has no new frame for some grabs), and lost frames (`frame_loss`).
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import cv2
 import numpy as np
 
 from avantsatie.config import PACKAGE_DATA, CameraConfig
+from avantsatie.devices.camera.mode import CameraMode
 from avantsatie.devices.camera.model import CameraModel
 from avantsatie.messages import HeadPose, Vec3
 
@@ -81,7 +86,14 @@ class SimCamera:
         face_width_m: float | None = None,
         noise_sigma: float = NOISE_SIGMA,
     ) -> None:
-        self.camera = CameraModel.from_config(config)
+        twin = config.sim
+        given = {"width": twin.width or config.width, "height": twin.height or config.height}
+        self.camera = CameraModel.from_config(config.model_copy(update=given))
+        self.mode = CameraMode(given["width"], given["height"], twin.fps or config.fps, twin.fourcc)
+        self._frames_per_grab = min(1.0, self.mode.fps / config.fps)  # grabs come at the asked rate
+        self._frame_loss = twin.frame_loss
+        self._grabs = 0
+        self.lost_frames = 0
         self.head_pose = head_pose
         self.face_width_m = config.face_width_m if face_width_m is None else face_width_m
         if not self.face_width_m > 0:
@@ -95,8 +107,15 @@ class SimCamera:
             np.int16
         )
 
-    def grab(self) -> np.ndarray:
-        """A frame of the scene as it is now."""
+    def grab(self) -> np.ndarray | None:
+        """A frame of the scene as it is now; None when a slower camera has no new one yet, or lost it."""
+        self._grabs += 1
+        n = self._grabs
+        if int(n * self._frames_per_grab) == int((n - 1) * self._frames_per_grab):
+            return None
+        if self._frame_loss and self._rng.random() < self._frame_loss:
+            self.lost_frames += 1
+            return None
         return self.render(self.head_pose())
 
     def close(self) -> None:
