@@ -489,6 +489,11 @@ class CameraTwinConfig(Model):
     fourcc: Annotated[str, Field(min_length=4, max_length=4)] = "MJPG"
     # The share of frames the camera drops (a USB-2 bus that cannot keep up).
     frame_loss: Annotated[float, Field(ge=0, lt=1)] = 0.0
+    # The room: people walking to and fro behind the play area (facing the screen, so the lens sees
+    # their faces, smaller than the player's), and the projector's light on the room changing with the
+    # screens (each few seconds a new brightness within ±light_swing).
+    spectators: Annotated[int, Field(ge=0, le=4)] = 0
+    light_swing: Annotated[float, Field(ge=0, lt=1)] = 0.0
 
 
 class CameraConfig(Model):

@@ -14,7 +14,12 @@ between where the robot's face points and the player's true eyes.
 Columns: guessing time; the share of it the player's eyes are on the keys; the share of frames with
 the face found; the share of guessing ticks within 10°, all, standing and walking; median angles.
 
+`--spectators N` puts N people walking to and fro behind the play area into the simulated camera's room
+(their faces smaller than the player's) and `--light-swing X` changes the projector's light on the room
+by up to ±X every few seconds (`[camera.sim]`): the tracker must keep the player.
+
 Run: python benchmarks/tracking_bench.py [--guessing-s 90] [--strategies hints,trial-and-error]
+         [--spectators 2 --light-swing 0.3]
 """
 
 from __future__ import annotations
@@ -84,6 +89,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--strategies", default="hints,trial-and-error")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--jobs", type=int, default=None, help="worker processes (default: one per core)")
+    parser.add_argument("--spectators", type=int, default=0, help="people walking behind the play area (0–4)")
+    parser.add_argument("--light-swing", type=float, default=0.0, help="the projector's light change, 0..1")
     args = parser.parse_args(argv)
     try:
         strategies = [Strategy(s) for s in args.strategies.split(",")]
@@ -94,6 +101,14 @@ def main(argv: list[str] | None = None) -> int:
         print("tracking_bench: --guessing-s and --jobs must be positive", file=sys.stderr)
         return 2
     config = load_config()
+    try:
+        room = config.camera.sim.model_validate(
+            {**config.camera.sim.model_dump(), "spectators": args.spectators, "light_swing": args.light_swing}
+        )
+    except ValueError as err:
+        print(f"tracking_bench: --spectators/--light-swing: {err}", file=sys.stderr)
+        return 2
+    config = config.model_copy(update={"camera": config.camera.model_copy(update={"sim": room})})
     jobs = min(len(strategies), args.jobs or os.cpu_count() or 1)
     context = multiprocessing.get_context("spawn")  # as `simulate`: no fork of a process with threads
     with ProcessPoolExecutor(jobs, mp_context=context) as pool:
@@ -105,7 +120,9 @@ def main(argv: list[str] | None = None) -> int:
     sim = config.sim
     down, up = sim.eye_pitch_down_max_deg, sim.eye_pitch_up_max_deg
     print(f"lead_s {t.lead_s:g}, coast_s {t.coast_s:g}; the eyes take up to")
-    print(f"{down:g}° of a downward gaze ({up:g}° of an upward one), the head the rest.\n")
+    print(f"{down:g}° of a downward gaze ({up:g}° of an upward one), the head the rest;")
+    swing = 100 * args.light_swing
+    print(f"{args.spectators} spectator(s) behind the play area, projector light ±{swing:.0f} %.\n")
     print(
         "| player | guessing | eyes on keys | face found | tracking | all | standing | walking"
         " | median ° all / walking |"

@@ -236,6 +236,37 @@ def test_a_walking_player_is_followed_with_little_lag_and_jitter() -> None:
     assert tracking.full_searches <= 3  # after finding the face, only the region around it is searched
 
 
+def test_the_player_is_kept_among_spectators_nearest_first_then_continuity() -> None:
+    faces = tracker(lost_timeout_s=0.5)
+    player, spectator = (0.2, 1.6, 1.6), (-1.0, 1.6, 3.6)
+    first = faces.update([box_at(spectator), box_at(player)], 0.0)
+    assert first is not None and first.position_m == pytest.approx(player, abs=1e-3)  # the nearest
+    for i in range(1, 10):  # both walk a little: continuity keeps the player
+        t = i / FPS
+        target = faces.update([box_at((-1.0 + 0.02 * i, 1.6, 3.6)), box_at((0.2 + 0.01 * i, 1.6, 1.6))], t)
+        assert target is not None and target.position_m[2] == pytest.approx(1.6, abs=0.05)
+    # the player looks down at the keys (no face) long enough to be lost: the spectator is taken …
+    for i in range(10, 40):
+        target = faces.update([box_at(spectator)], i / FPS)
+    assert target is not None and target.position_m[2] == pytest.approx(3.6, abs=0.05)
+    # … until the player's face is back, markedly nearer the lens: the player again, at once
+    target = faces.update([box_at(spectator), box_at(player)], 40 / FPS)
+    assert target is not None and target.position_m == pytest.approx(player, abs=1e-3)
+
+
+def test_the_twins_room_has_spectators_behind_the_player_and_a_changing_light() -> None:
+    config = load_config().camera
+    room = config.model_copy(update={"sim": CameraTwinConfig(spectators=2, light_swing=0.3)})
+    camera = SimCamera(room, lambda: None)
+    spots = [camera.spectators_at(t) for t in (0.0, 3.0)]
+    assert all(len(s) == 2 and all(z > 3.0 for _, _, z in s) for s in spots) and spots[0] != spots[1]
+    lights = {round(camera.light_at(t), 3) for t in np.arange(0.0, 40.0, 1.0)}
+    assert len(lights) > 3 and all(0.7 <= g <= 1.3 for g in lights)
+    empty = SimCamera(config, lambda: None).render(None)
+    crowded = camera.render(None)
+    assert float(np.abs(crowded.astype(int) - empty.astype(int)).mean()) > 2.0  # people, and another light
+
+
 def test_a_camera_that_gives_4_3_where_16_9_was_asked_is_modelled_as_it_is_not_stretched() -> None:
     """The twin gives 640×480 for the asked 1280×720: the tracker models the frame it gets (4:3 stays 4:3)
     and finds the player where they are."""

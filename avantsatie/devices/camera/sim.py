@@ -13,6 +13,9 @@ webcam's, and the detector loses a player who looks down at the keys as it would
 Like a real webcam it need not give what was asked (`[camera.sim]`): another size (rendered at it, with
 the configured horizontal field of view, as a 4:3 sensor's mode shows), another pixel format and rate
 (reported in `mode`; a slower camera has no new frame for some grabs), and lost frames (`frame_loss`).
+And the room is not empty: `spectators` walk to and fro behind the play area, facing the screen (their
+faces smaller than the player's: farther), and the projector's light on everything changes as its
+screens do (`light_swing`). Their time is the frames' (1/fps per rendered frame).
 """
 
 from __future__ import annotations
@@ -64,6 +67,13 @@ HAIR_BGR = (52, 62, 84)
 FACE_SHOWN_PITCH_RAD = np.radians(60.0)
 FACE_SHOWN_YAW_RAD = np.radians(75.0)
 
+# Spectators: the lines they walk along behind the piano (z, metres), their eye heights and speed.
+SPECTATOR_LINES_Z_M = (3.3, 4.1, 3.7, 4.5)
+SPECTATOR_EYES_M = (1.62, 1.55, 1.70, 1.50)
+SPECTATOR_SPEED_M_S = 0.7
+SPECTATOR_SPAN_X_M = 2.4  # each walks from −span to +span and back
+LIGHT_CHANGE_S = 4.0  # the projector's screens (and their light) change this often
+
 NOISE_SIGMA = 3.0  # grey levels of sensor noise
 NOISE_PAD = 64  # the noise bank is this much larger than a frame; each frame uses a random window of it
 
@@ -94,6 +104,10 @@ class SimCamera:
         self._frame_loss = twin.frame_loss
         self._grabs = 0
         self.lost_frames = 0
+        self._spectators = twin.spectators
+        self._light_swing = twin.light_swing
+        self._frame_s = 1.0 / config.fps
+        self._rendered = 0
         self.head_pose = head_pose
         self.face_width_m = config.face_width_m if face_width_m is None else face_width_m
         if not self.face_width_m > 0:
@@ -133,22 +147,49 @@ class SimCamera:
         A bare point is a head at those eyes looking straight at the lens.
         """
         frame = self._background.copy()
+        t_s = self._rendered * self._frame_s
+        self._rendered += 1
+        people: list[HeadPose | Vec3] = list(self.spectators_at(t_s))
         if head is not None:
-            eyes = np.asarray(head.eyes_m if isinstance(head, HeadPose) else head, dtype=float)
-            body_right, body_up = _standing_axes(self.camera, eyes)
-            floor_drop_m = eyes[1]
-            legs = ((-0.17, -0.82), (0.17, -0.82), (0.14, -floor_drop_m), (-0.14, -floor_drop_m))
-            for outline, colour in ((legs, TROUSERS_BGR), (TORSO_M, SHIRT_BGR), (NECK_M, SKIN_BGR)):
-                self._fill(frame, eyes, body_right, body_up, outline, colour)
-            if not isinstance(head, HeadPose):
-                self._paste_face(frame, eyes, *self.camera.facing_axes(eyes))
-            elif face_shown(self.camera, head):
-                self._paste_face(frame, eyes, *head_axes(head))
-            else:
-                self._fill_head(frame, eyes, *head_axes(head))
+            people.append(head)
+        origin = np.asarray(self.camera.position_m)
+        for person in sorted(people, key=lambda p: -float(np.linalg.norm(_eyes(p) - origin))):
+            self._draw_person(frame, person)  # the farthest first: nearer people hide them
+        if self._light_swing:
+            frame = cv2.convertScaleAbs(frame, alpha=self.light_at(t_s))
         oy, ox = self._rng.integers(0, NOISE_PAD, size=2)
         noise = self._noise[oy : oy + frame.shape[0], ox : ox + frame.shape[1]]
         return cv2.add(frame, noise, dtype=cv2.CV_8U)
+
+    def spectators_at(self, t_s: float) -> list[Vec3]:
+        """Where the spectators' eyes are at frame time `t_s` (they face the screen, so the lens)."""
+        out = []
+        span = 2 * SPECTATOR_SPAN_X_M
+        for i in range(self._spectators):
+            walked = (SPECTATOR_SPEED_M_S * t_s + i * span / max(1, self._spectators)) % (2 * span)
+            x = -SPECTATOR_SPAN_X_M + (walked if walked <= span else 2 * span - walked)
+            out.append((x if i % 2 == 0 else -x, SPECTATOR_EYES_M[i], SPECTATOR_LINES_Z_M[i]))
+        return out
+
+    def light_at(self, t_s: float) -> float:
+        """The projector's light on the room at `t_s`: a new brightness (×1 ± light_swing) per screen."""
+        screen = int(t_s // LIGHT_CHANGE_S)
+        level = np.random.default_rng(screen).uniform(-1.0, 1.0)
+        return float(1.0 + self._light_swing * level)
+
+    def _draw_person(self, frame: np.ndarray, head: HeadPose | Vec3) -> None:
+        eyes = _eyes(head)
+        body_right, body_up = _standing_axes(self.camera, eyes)
+        floor_drop_m = eyes[1]
+        legs = ((-0.17, -0.82), (0.17, -0.82), (0.14, -floor_drop_m), (-0.14, -floor_drop_m))
+        for outline, colour in ((legs, TROUSERS_BGR), (TORSO_M, SHIRT_BGR), (NECK_M, SKIN_BGR)):
+            self._fill(frame, eyes, body_right, body_up, outline, colour)
+        if not isinstance(head, HeadPose):
+            self._paste_face(frame, eyes, *self.camera.facing_axes(eyes))
+        elif face_shown(self.camera, head):
+            self._paste_face(frame, eyes, *head_axes(head))
+        else:
+            self._fill_head(frame, eyes, *head_axes(head))
 
     def _fill(
         self,
@@ -208,6 +249,10 @@ class SimCamera:
         weight = cv2.warpPerspective(alpha, warp, size, flags=cv2.INTER_LINEAR, borderValue=0.0)[..., None]
         patch = frame[by0:by1, bx0:bx1].astype(np.float32)
         frame[by0:by1, bx0:bx1] = (patch + (face.astype(np.float32) - patch) * weight).astype(np.uint8)
+
+
+def _eyes(head: HeadPose | Vec3) -> np.ndarray:
+    return np.asarray(head.eyes_m if isinstance(head, HeadPose) else head, dtype=float)
 
 
 def head_axes(head: HeadPose) -> tuple[np.ndarray, np.ndarray]:

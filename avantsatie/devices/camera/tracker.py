@@ -1,7 +1,9 @@
 """Face tracking: which face the robot follows, where it is in the robot frame, and the task that runs it.
 
-The pure core is `FaceTracker.update(faces, t)`: choose the largest face, then stick to the one
-nearest to where the followed face was; turn its box into a 3D point (camera pose and field of
+The pure core is `FaceTracker.update(faces, t)`: choose the largest face (the nearest: the player stands
+on the piano, spectators behind it), then stick to the one nearest to where the followed face was — unless
+another face is markedly nearer the lens (`SWITCH_NEARER_M`): that is the player, and the followed one a
+spectator taken while the player's face was unseen; turn its box into a 3D point (camera pose and field of
 view, distance from the face's width); smooth it with a One Euro filter; hold it through short
 losses and report it lost after `lost_timeout_s`. `run_face_tracking` is the thin asyncio shell:
 one frame per 1/fps game seconds, grabbed, detected and tracked in a worker thread; the same frames
@@ -30,6 +32,7 @@ from avantsatie.messages import BodyMotion, FaceTarget, Vec3
 logger = logging.getLogger(__name__)
 
 GATE_M = 0.5  # a face this far from the followed one (plus how far a person can walk since) is someone else
+SWITCH_NEARER_M = 0.8  # a face this much nearer the lens than the followed one is the player's
 MAX_WALK_M_S = 2.5  # the fastest a player moves, for that gate
 # The distance comes from the median box width of the last few frames: the cascade now and then
 # boxes a face 15 % small for one frame (clutter behind it), which would throw it 0.4 m back.
@@ -137,6 +140,15 @@ class FaceTracker:
             gate_m = GATE_M + MAX_WALK_M_S * (t - self.seen_t)
             distances = [float(np.linalg.norm(p - self._measured)) for p in points]
             nearest = int(np.argmin(distances)) if distances else -1
+            origin = np.asarray(self.camera.position_m)
+            ranges = [float(np.linalg.norm(p - origin)) for p in points]
+            followed_range = float(np.linalg.norm(self._measured - origin))
+            closest = int(np.argmin(ranges)) if ranges else -1
+            if closest >= 0 and ranges[closest] < followed_range - SWITCH_NEARER_M:
+                logger.info("face: switching to one %.1f m nearer the lens", followed_range - ranges[closest])
+                self._filter.reset()
+                self._widths.clear()
+                return self._follow(faces[closest], points[closest], t)
             if nearest >= 0 and distances[nearest] <= gate_m:
                 return self._follow(faces[nearest], points[nearest], t)
             if t - self.seen_t <= self.lost_timeout_s:
