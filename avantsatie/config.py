@@ -428,6 +428,10 @@ class AdelinoBoardConfig(Model):
     keepalive_s: Annotated[float, Field(gt=0, lt=0.5)] = 0.1
     led_matrix: bool = False
     led_brightness: Annotated[int, Field(ge=0, le=255)] = 24
+    # Which side of the centre `pwm_per_rad_pos` and `pwm_per_rad_neg` mean: "angle" (ours, what `servos
+    # calibrate` writes: pos for angles ≥ 0) or "pulse" (the author's calibration tool's: pos for pulses
+    # above center_pwm). They differ only for inverted joints; "pulse" reads the author's file as it is.
+    calibration_sides: Literal["angle", "pulse"] = "angle"
     sim: AdelinoTwinConfig = AdelinoTwinConfig()
 
 

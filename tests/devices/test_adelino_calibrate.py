@@ -96,3 +96,19 @@ async def test_calibrate_jogs_the_simulated_board_and_writes_only_the_calibratio
         [sys.executable, "-m", "avantsatie", "check", "--config", str(path)], capture_output=True
     )
     assert proc.returncode == 0, proc.stderr
+
+
+def test_the_authors_file_keeps_pos_and_neg_by_the_pulses_side_and_is_read_as_it_means() -> None:
+    from avantsatie.devices.servos.adelino_calibration import JointCalibration
+
+    # An inverted joint: +1 rad lies below the centre. The author's file names that side "neg".
+    authors = AdelinoJointConfig(center_pwm=1500, pwm_per_rad_pos=700.0, pwm_per_rad_neg=600.0, inverted=True)
+    ours = JointCalibration.from_config("j", authors, "pulse")
+    assert ours.to_pulse_us(1.0) == 1500 - 600 and ours.to_pulse_us(-1.0) == 1500 + 700
+    as_ours = JointCalibration.from_config("j", authors, "angle")  # the same numbers, read as ours
+    assert as_ours.to_pulse_us(1.0) == 1500 - 700
+    upright = authors.model_copy(update={"inverted": False})  # not inverted: both conventions agree
+    assert JointCalibration.from_config("j", upright, "pulse") == JointCalibration.from_config("j", upright)
+    draft = JointDraft.from_config(authors, "pulse")
+    assert (draft.pwm_per_rad_pos, draft.pwm_per_rad_neg) == (600.0, 700.0)  # ours: by the angle's side
+    assert draft.in_file("pulse")["pwm_per_rad_pos"] == 700.0  # written back as the author's file keeps it

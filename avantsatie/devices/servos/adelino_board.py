@@ -188,7 +188,7 @@ def board_plan(servos: ServosConfig, joints: Sequence[JointConfig]) -> tuple[Joi
             raise ConfigError(
                 [f"servos.joints[{index}]: not an Adelino calibration (expected center_pwm, …)"]
             )
-        out.append(JointCalibration.from_config(joint.name, servo))
+        out.append(JointCalibration.from_config(joint.name, servo, servos.adelino.calibration_sides))
     return tuple(out)
 
 

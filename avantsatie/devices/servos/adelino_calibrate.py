@@ -9,9 +9,11 @@ their current centre. Keys:
     w      write [[servos.joints]] into the config file (comments and the rest of the file kept)
     q      quit (unwritten changes are dropped, and said so)
 
-`p`/`m` give the µs per radian on each side (and `inverted` when +90° lies below the centre); `l`/`u` give
-min_rad/max_rad through them. The file is edited with tomlkit, which keeps every other line as it was.
-The pure part is `CalibrationSession` (keys → pulses and calibration); `run_calibration` drives the board.
+`p`/`m` give the µs per radian on each side of the angle (and `inverted` when +90° lies below the centre);
+`l`/`u` give min_rad/max_rad through them. A file that keeps the author's convention
+(`servos.adelino.calibration_sides = "pulse"`) is read and written in it. The file is edited with
+tomlkit, which keeps every other line as it was. The pure part is `CalibrationSession` (keys → pulses
+and calibration); `run_calibration` drives the board.
 """
 
 from __future__ import annotations
@@ -27,12 +29,14 @@ import tty
 from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Literal
 
 import tomlkit
 
 from avantsatie.clock import MonotonicClock
 from avantsatie.config import AdelinoJointConfig, Backend, Config, load_config
 from avantsatie.devices.servos import adelino_protocol as ap
+from avantsatie.devices.servos.adelino_calibration import angle_side_scales
 from avantsatie.errors import EXIT_CONFIG, ConfigError, DeviceError
 
 STEPS_US = (1, 5, 10, 25, 50, 100)
@@ -53,8 +57,17 @@ class JointDraft:
     max_rad: float
 
     @classmethod
-    def from_config(cls, joint: AdelinoJointConfig) -> JointDraft:
-        return cls(*(getattr(joint, key) for key in CALIBRATION_KEYS))
+    def from_config(cls, joint: AdelinoJointConfig, sides: Literal["angle", "pulse"] = "angle") -> JointDraft:
+        """A joint's calibration with its scales by the angle's side (the file's `sides` read as it is)."""
+        pos, neg = angle_side_scales(joint.pwm_per_rad_pos, joint.pwm_per_rad_neg, joint.inverted, sides)
+        draft = cls(*(getattr(joint, key) for key in CALIBRATION_KEYS))
+        return replace(draft, pwm_per_rad_pos=pos, pwm_per_rad_neg=neg)
+
+    def in_file(self, sides: Literal["angle", "pulse"]) -> dict[str, object]:
+        """The keys as a file of convention `sides` keeps them."""
+        pos, neg = angle_side_scales(self.pwm_per_rad_pos, self.pwm_per_rad_neg, self.inverted, sides)
+        keys: dict[str, object] = {key: getattr(self, key) for key in CALIBRATION_KEYS}
+        return {**keys, "pwm_per_rad_pos": pos, "pwm_per_rad_neg": neg}
 
     def to_rad(self, pulse_us: int) -> float:
         offset = (self.center_pwm - pulse_us) if self.inverted else (pulse_us - self.center_pwm)
@@ -134,8 +147,11 @@ class CalibrationSession:
         return message
 
 
-def write_calibration(path: Path, drafts: list[JointDraft]) -> None:
-    """Replace the calibration keys of each [[servos.joints]] table in place; everything else is kept.
+def write_calibration(
+    path: Path, drafts: list[JointDraft], sides: Literal["angle", "pulse"] = "angle"
+) -> None:
+    """Replace the calibration keys of each [[servos.joints]] table in place (in the file's convention,
+    `sides`); everything else is kept.
 
     Raises:
         ConfigError: the file has not got one [[servos.joints]] table per joint.
@@ -147,8 +163,8 @@ def write_calibration(path: Path, drafts: list[JointDraft]) -> None:
             [f"{path}: servos.joints: not {len(drafts)} tables (expected one per joint to update)"]
         )
     for table, draft in zip(tables, drafts, strict=True):
-        for key in CALIBRATION_KEYS:
-            table[key] = getattr(draft, key)
+        for key, value in draft.in_file(sides).items():
+            table[key] = value
     path.write_text(tomlkit.dumps(document), encoding="utf-8")
 
 
@@ -162,7 +178,8 @@ async def run_calibration(
     servos = config.servos
     if sim:
         servos = servos.model_copy(update={"backend": Backend.SIM})
-    drafts = [JointDraft.from_config(j) for j in servos.joints if isinstance(j, AdelinoJointConfig)]
+    sides = servos.adelino.calibration_sides
+    drafts = [JointDraft.from_config(j, sides) for j in servos.joints if isinstance(j, AdelinoJointConfig)]
     session = CalibrationSession(drafts)
     board = await open_servo_bus(servos, config.robot.joints, MonotonicClock())
     assert isinstance(board, AdelinoBoard)
@@ -174,7 +191,7 @@ async def run_calibration(
         say(session.handle("?"))
         async for key in keys:
             if key == "w":
-                write_calibration(config.source, session.drafts)
+                write_calibration(config.source, session.drafts, sides)
                 session.dirty = False
                 say(f"calibration written to {config.source}")
             else:

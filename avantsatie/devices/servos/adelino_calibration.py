@@ -1,19 +1,23 @@
 """Joint radians ↔ hobby-servo pulse widths for the Adelino board, and the config's cross-checks.
 
-The calibration is the author's (`[[servos.joints]]`: centre pulse, µs per radian on each side of the
-centre, inverted, min/max radians). The author's conversion code is not public (research/adelino-hardware.md
-§3), so this is ours: an angle is first clamped to [min_rad, max_rad], then
+The calibration has the author's keys (`[[servos.joints]]`: centre pulse, µs per radian on each side of the
+centre, inverted, min/max radians); the author's conversion code is not public (docs/adelino.md), so this
+is ours: an angle is first clamped to [min_rad, max_rad], then
 
-    offset_us = angle × (pwm_per_rad_pos if angle ≥ 0 else pwm_per_rad_neg)
+    offset_us = angle × (µs/rad on the angle's side: pos for angle ≥ 0, neg below)
     pulse_us  = center_pwm + offset_us       (center_pwm − offset_us when inverted)
 
 rounded to a whole µs (what the board takes) and kept within 500–2500 µs (what it would clamp to anyway).
+Which side `pwm_per_rad_pos` names is `servos.adelino.calibration_sides`: "angle" (ours, what `servos
+calibrate` writes) or "pulse" (the author's tool: pos for pulses above the centre). They differ only for
+an inverted joint, whose positive angles lie below the centre: there the author's pos is our neg.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 from avantsatie.config import AdelinoJointConfig, Config
 from avantsatie.devices.servos.adelino_protocol import BAUD, PULSE_MAX_US, PULSE_MIN_US, PULSE_NEUTRAL_US
@@ -32,16 +36,12 @@ class JointCalibration:
     max_rad: float
 
     @classmethod
-    def from_config(cls, name: str, joint: AdelinoJointConfig) -> JointCalibration:
-        return cls(
-            name,
-            joint.center_pwm,
-            joint.pwm_per_rad_pos,
-            joint.pwm_per_rad_neg,
-            joint.inverted,
-            joint.min_rad,
-            joint.max_rad,
-        )
+    def from_config(
+        cls, name: str, joint: AdelinoJointConfig, sides: Literal["angle", "pulse"] = "angle"
+    ) -> JointCalibration:
+        """One joint's mapping; `sides` says which side of the centre the file's pos and neg scales mean."""
+        pos, neg = angle_side_scales(joint.pwm_per_rad_pos, joint.pwm_per_rad_neg, joint.inverted, sides)
+        return cls(name, joint.center_pwm, pos, neg, joint.inverted, joint.min_rad, joint.max_rad)
 
     def clamp(self, angle_rad: float) -> float:
         return min(self.max_rad, max(self.min_rad, angle_rad))
@@ -68,13 +68,21 @@ class JointCalibration:
         return offset / (self.us_per_rad_pos if offset >= 0 else self.us_per_rad_neg)
 
 
+def angle_side_scales(
+    pos: float, neg: float, inverted: bool, sides: Literal["angle", "pulse"]
+) -> tuple[float, float]:
+    """(µs/rad for angles ≥ 0, for angles < 0) from a file's pos and neg in its convention; the same swap
+    turns ours back into the file's (it is its own inverse)."""
+    return (neg, pos) if sides == "pulse" and inverted else (pos, neg)
+
+
 def calibrations(config: Config) -> tuple[JointCalibration, ...]:
     """Every joint's calibration, in chain order (the config must use protocol "adelino")."""
     out = []
     for joint, servo in zip(config.robot.joints, config.servos.joints, strict=True):
         if not isinstance(servo, AdelinoJointConfig):
             raise TypeError(f"servos.joints for {joint.name} is not an Adelino calibration")
-        out.append(JointCalibration.from_config(joint.name, servo))
+        out.append(JointCalibration.from_config(joint.name, servo, config.servos.adelino.calibration_sides))
     return tuple(out)
 
 
@@ -100,7 +108,7 @@ def calibration_problems(config: Config) -> list[tuple[str, str]]:
     for index, (joint, servo) in enumerate(zip(config.robot.joints, servos.joints, strict=False)):
         if not isinstance(servo, AdelinoJointConfig):
             continue
-        cal = JointCalibration.from_config(joint.name, servo)
+        cal = JointCalibration.from_config(joint.name, servo, servos.adelino.calibration_sides)
         where = f"servos.joints[{index}]"
         for key, limit in (("min_rad", cal.min_rad), ("max_rad", cal.max_rad)):
             pulse = cal.raw_pulse_us(limit)
