@@ -332,6 +332,10 @@ class App:
             if limit and index + 1 >= limit:
                 self.request_stop(current.end.code, current.end.reason)  # run() closes it after parking
                 return
+            if self.plan is not None and not self.plan.has_unused():
+                print(f"avantsatie: {self.plan.path}: every participant has been handed out", flush=True)
+                self.request_stop(current.end.code, current.end.reason)  # the last one: parked, then closed
+                return
             self._stop_visitor()
             self._close_session(current, current.end)
             index += 1

@@ -293,6 +293,10 @@ class StudyPlan:
             write_atomic(self.path, format_plan(rows))
         return row
 
+    def has_unused(self) -> bool:
+        """Whether a row is left to hand out (a hint: another process may take it first; take_next decides)."""
+        return next_unused(self._reconcile(self.rows())) is not None
+
     def finish(self, participant: str, status: Status) -> None:
         """Mark the outcome of the row this process runs, then release its claim."""
         if status in (Status.UNUSED, Status.RUNNING):

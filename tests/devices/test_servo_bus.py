@@ -265,7 +265,7 @@ async def test_status_poll_reports_position_voltage_and_temperature() -> None:
 async def test_timeouts_and_corrupt_replies_are_retried_and_logged(caplog: pytest.LogCaptureFixture) -> None:
     caplog.set_level(logging.INFO, logger=LOGGER)
     clock = ManualClock()
-    async with await started_bus(clock, timeout_s=0.03) as bus:
+    async with await started_bus(clock, timeout_s=0.3) as bus:
         assert bus.peer is not None
         bus.peer.inject_fault(2, Fault.NO_REPLY, count=2)  # the sync read and the first retry
         bus.peer.inject_fault(4, Fault.BAD_CRC, count=1)
@@ -275,7 +275,7 @@ async def test_timeouts_and_corrupt_replies_are_retried_and_logged(caplog: pytes
         assert bus.faults[4].corrupt_replies == 1 and bus.faults[4].failures == 0
         assert {s.servo_id for s in bus.status} == {1, 2, 3, 4, 5}
     text = caplog.text
-    assert "servo 2 (shoulder_pitch): timeout (no reply within 30 ms)" in text
+    assert "servo 2 (shoulder_pitch): timeout (no reply within 300 ms)" in text
     assert "servo 4 (wrist_roll): corrupt reply (CRC" in text
 
 

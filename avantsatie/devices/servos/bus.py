@@ -38,6 +38,7 @@ from avantsatie.config import JointConfig, ServosConfig
 from avantsatie.devices.servos import control_table as ct
 from avantsatie.devices.servos.control_table import JointTicks, ServoModel
 from avantsatie.devices.servos.dynamixel import (
+    PING_REPLY_LEN,
     CorruptPacket,
     InstructionPacket,
     StatusPacket,
@@ -352,9 +353,14 @@ class ServoBus:
     # --- requests --------------------------------------------------------------------------------
 
     async def _exchange(
-        self, packet: bytes, reply_ids: Sequence[int]
+        self, packet: bytes, reply_ids: Sequence[int], params_len: int
     ) -> tuple[dict[int, StatusPacket], dict[int, str]]:
-        """Send one instruction, collect one reply per id; the failures come back as reasons by id."""
+        """Send one instruction, collect one reply per id; the failures come back as reasons by id.
+
+        A status packet carries no instruction: what tells a reply to this request from a late one to the
+        request before (a retry after a timeout that was only slow) is its length. A reply without an
+        error whose parameters are not `params_len` bytes is such a late reply: dropped, and the wait goes on.
+        """
         got: dict[int, StatusPacket] = {}
         failed: dict[int, str] = {}
         async with self._lock:
@@ -369,6 +375,13 @@ class ServoBus:
                     break
                 if item.servo_id not in waiting:
                     logger.debug("%s: reply from servo %d that was not asked", self.port, item.servo_id)
+                    continue
+                if (
+                    not isinstance(item, CorruptPacket)
+                    and not item.error_number
+                    and len(item.params) != params_len
+                ):
+                    logger.debug("%s: late reply from servo %d dropped", self.port, item.servo_id)
                     continue
                 waiting.discard(item.servo_id)
                 if isinstance(item, CorruptPacket):
@@ -392,8 +405,9 @@ class ServoBus:
                 "%s refused %s: %s", self._name(status.servo_id), what, describe_status_error(status.error)
             )
 
-    async def _request(self, servo_id: int, packet: bytes, what: str) -> StatusPacket:
-        """One instruction to one servo, retried on a timeout or a corrupt reply.
+    async def _request(self, servo_id: int, packet: bytes, what: str, params_len: int = 0) -> StatusPacket:
+        """One instruction to one servo, retried on a timeout or a corrupt reply; its reply carries
+        `params_len` bytes of parameters (0: an acknowledgement).
 
         Raises:
             _NoReply: after the last attempt, with the last reason.
@@ -401,7 +415,7 @@ class ServoBus:
         attempts = 1 + self._config.retries
         reason = "no attempt"
         for attempt in range(1, attempts + 1):
-            got, failed = await self._exchange(packet, (servo_id,))
+            got, failed = await self._exchange(packet, (servo_id,), params_len)
             if servo_id in got:
                 self._note_reply(got[servo_id], what)
                 return got[servo_id]
@@ -414,7 +428,7 @@ class ServoBus:
 
     async def _read_block(self, address: int, length: int, ids: Sequence[int], what: str) -> _BlockRead:
         """Sync read of one block from several servos; a servo missing from it is read alone, with retries."""
-        got, failed = await self._exchange(sync_read_packet(address, length, ids), ids)
+        got, failed = await self._exchange(sync_read_packet(address, length, ids), ids, length)
         data: dict[int, bytes] = {}
         alerted: set[int] = set()
         replies: dict[int, StatusPacket] = {}
@@ -425,7 +439,7 @@ class ServoBus:
             logger.info("%s: %s in the sync read of %s; reading it alone", self._name(servo_id), reason, what)
             try:
                 replies[servo_id] = await self._request(
-                    servo_id, read_packet(servo_id, address, length), what
+                    servo_id, read_packet(servo_id, address, length), what, length
                 )
             except _NoReply as err:
                 failed[servo_id] = err.reason
@@ -444,7 +458,7 @@ class ServoBus:
 
     async def _read_register(self, servo_id: int, register: ct.Register) -> int:
         status = await self._request(
-            servo_id, read_packet(servo_id, register.address, register.size), register.name
+            servo_id, read_packet(servo_id, register.address, register.size), register.name, register.size
         )
         if status.error_number or len(status.params) != register.size:
             raise DeviceError(
@@ -508,7 +522,7 @@ class ServoBus:
         missing: dict[int, str] = {}
         for servo_id in self.servo_ids:
             try:
-                pings[servo_id] = await self._request(servo_id, ping_packet(servo_id), "ping")
+                pings[servo_id] = await self._request(servo_id, ping_packet(servo_id), "ping", PING_REPLY_LEN)
             except _NoReply as err:
                 missing[servo_id] = err.reason
         if missing:
@@ -587,7 +601,9 @@ class ServoBus:
         status: StatusPacket | None = None
         for _ in range(REBOOT_PINGS):
             try:
-                status = await self._request(servo_id, ping_packet(servo_id), "ping after reboot")
+                status = await self._request(
+                    servo_id, ping_packet(servo_id), "ping after reboot", PING_REPLY_LEN
+                )
                 break
             except _NoReply:
                 await asyncio.sleep(_REBOOT_PING_GAP_S)
@@ -610,7 +626,7 @@ class ServoBus:
             DeviceError: no reply after the retries, naming the servo, the port and the reason.
         """
         try:
-            status = await self._request(servo_id, ping_packet(servo_id), "ping")
+            status = await self._request(servo_id, ping_packet(servo_id), "ping", PING_REPLY_LEN)
         except _NoReply as err:
             raise DeviceError(DEVICE, f"{self._name(servo_id)} on {self.port}: {err.reason}") from None
         return decode_ping(status)

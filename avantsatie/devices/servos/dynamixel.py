@@ -299,9 +299,12 @@ def reboot_packet(servo_id: int) -> bytes:
     return instruction_packet(servo_id, Instruction.REBOOT)
 
 
+PING_REPLY_LEN = 3  # a ping's status parameters: model number (2 bytes), firmware version (1)
+
+
 def decode_ping(status: StatusPacket) -> tuple[int, int]:
     """(model number, firmware version) from a ping reply."""
-    if len(status.params) != 3:
+    if len(status.params) != PING_REPLY_LEN:
         raise ProtocolError(
             f"ping reply from servo {status.servo_id} has {len(status.params)} data bytes"
             " (expected 3: model number, firmware version)"

@@ -1,0 +1,137 @@
+"""The installation as people run it: every servo protocol × every condition, session after session, through
+the real program in a subprocess on the simulated devices — a leaver, a whole game, a leaver — then each
+protocol in real time, and a study plan run until it is done. Every session folder is checked the same way:
+its measures recount from its events, the robot was checked between sessions, and parked safe at the end."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from avantsatie.game.measures import recount
+from avantsatie.game.session import read_events
+from tests.conftest import ADELINO_CONFIG, SUBPROCESS_ENV, WriteConfig
+
+TINY = 'title = "Tiny"\ncomposer = "Test"\ntempo_bpm = 240\n\n[[parts]]\nnotes = ["E4", "G4"]\n'
+SHORT = {
+    'pieces = ["ode_to_joy", "gymnopedie_1"]': 'pieces = ["tiny"]',
+    "instruction_pages = 3": "instruction_pages = 1",
+    "instruction_page_s = 7.0": "instruction_page_s = 1.0",
+    "closing_s = 8.0": "closing_s = 1.0",
+    "level_transition_s = 4.0": "level_transition_s = 1.0",
+    "abandon_after_s = 120.0": "abandon_after_s = 8.0",
+}
+PROTOCOLS = {"dynamixel": None, "adelino": ADELINO_CONFIG}
+COUNTS = ("level", "wrong_hot", "wrong_cold", "wrong_total", "correct")
+
+
+def config_for(write_config: WriteConfig, protocol: str) -> Path:
+    base = PROTOCOLS[protocol]
+    return write_config(replace=SHORT, scores={"tiny": TINY}, **({"base": base} if base else {}))
+
+
+def run(*args: str, timeout_s: float = 240) -> subprocess.CompletedProcess[str]:
+    proc = subprocess.run(
+        [sys.executable, "-m", "avantsatie", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+        env=SUBPROCESS_ENV,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc
+
+
+def sessions_under(root: Path) -> list[Path]:
+    return sorted(p.parent for p in root.glob("*/events.jsonl"))
+
+
+def check_day(folders: list[Path], outcomes: list[str]) -> list[list[dict[str, Any]]]:
+    """What every session of a day must show; its events, per session."""
+    assert len(folders) == len(outcomes), folders
+    days = []
+    for index, (folder, outcome) in enumerate(zip(folders, outcomes, strict=True), start=1):
+        events = read_events(folder)
+        summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+        assert summary["outcome"] == outcome, (folder.name, summary["exit_reason"])
+        assert summary["completed"] is (outcome == "completed")
+        assert summary["session_index"] == index
+        recounted = [m.as_dict() for m in recount(events)]
+        assert len(recounted) == len(summary["levels"]), folder.name
+        for got, written in zip(recounted, summary["levels"], strict=True):  # summary.json rounds to ms
+            assert {k: got[k] for k in COUNTS} == {k: written[k] for k in COUNTS}, folder.name
+            assert got["time_s"] == pytest.approx(written["time_s"], abs=5e-4)
+        types = [e["type"] for e in events]
+        assert "robot_offline" not in types, [e for e in events if e["type"] == "robot_offline"]
+        if index == 1:
+            assert "robot_ready" in types and "robot_check" not in types
+        else:  # the robot was checked before this player came, and every servo answered
+            check = next(e for e in events if e["type"] == "robot_check")
+            assert check["online"] is True and check["answered"] == [1, 2, 3, 4, 5], check
+            assert "robot_ready" not in types
+        days.append(events)
+    stopped = [e for e in days[-1] if e["type"] == "robot_stopped"]
+    assert len(stopped) == 1 and stopped[0]["parked"] is True and stopped[0]["torque_off_unconfirmed"] == []
+    return days
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("condition", ["erik", "ebps", "control"])
+@pytest.mark.parametrize("protocol", ["dynamixel", "adelino"])
+def test_a_leaver_a_whole_game_and_a_leaver_on_every_protocol_and_condition(
+    write_config: WriteConfig, tmp_path: Path, protocol: str, condition: str
+) -> None:
+    root = tmp_path / "sessions"
+    proc = run(
+        *("run", "--config", str(config_for(write_config, protocol)), "--sim", "--headless"),
+        *("--speed", "4", "--seed", "3", "--condition", condition, "--sessions", "3"),
+        *("--autoplay", "leaver,perfect,leaver", "--session-dir", str(root)),
+    )
+    folders = sessions_under(root)
+    days = check_day(folders, ["abandoned", "completed", "abandoned"])
+    for events in days:
+        start = events[0]
+        assert start["type"] == "session_start" and start["condition"] == condition
+    assert proc.stdout.count("session written to") == 3
+    assert "day: 3 sessions (2 abandoned, 1 completed)" in (root / "avantsatie.log").read_text()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("protocol", ["dynamixel", "adelino"])
+def test_two_sessions_in_real_time_on_every_protocol(
+    write_config: WriteConfig, tmp_path: Path, protocol: str
+) -> None:
+    root = tmp_path / "sessions"
+    run(
+        *("run", "--config", str(config_for(write_config, protocol)), "--sim", "--headless"),
+        *("--seed", "5", "--sessions", "2", "--autoplay", "leaver,perfect", "--session-dir", str(root)),
+    )
+    check_day(sessions_under(root), ["abandoned", "completed"])
+
+
+@pytest.mark.slow
+def test_a_study_plan_runs_to_its_end_on_the_adelino_board(write_config: WriteConfig, tmp_path: Path) -> None:
+    study, root = tmp_path / "study", tmp_path / "sessions"
+    run("study", "new", str(study), "--participants", "3", "--seed", "2")
+    with open(study / "assignment.csv", encoding="utf-8") as f:
+        planned = [(r["participant"], r["condition"]) for r in csv.DictReader(f)]
+    run(
+        *("run", "--config", str(config_for(write_config, "adelino")), "--sim", "--headless"),
+        *("--speed", "4", "--seed", "6", "--study", str(study), "--sessions", "0"),
+        *("--autoplay", "perfect", "--session-dir", str(root)),
+    )
+    folders = sessions_under(root)
+    check_day(folders, ["completed"] * 3)
+    got = []
+    for folder in folders:
+        summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+        got.append((summary["participant"], summary["condition"]))
+    assert got == planned
+    with open(study / "assignment.csv", encoding="utf-8") as f:
+        assert [r["status"] for r in csv.DictReader(f)] == ["completed"] * 3
