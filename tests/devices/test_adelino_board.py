@@ -35,19 +35,41 @@ def config_with(config: Config = CONFIG, **adelino: object) -> Config:
 NO_RESET = config_with(sim=AdelinoTwinConfig(reset_on_open=False, stale_frame=False))
 
 
+_PAIRS: list[tuple[AdelinoBoard, SimAdelinoBoard]] = []  # the boards a test opened: run_for settles them
+
+
 async def open_board(
     clock: ManualClock, config: Config = CONFIG, offline: Callable[[str], None] | None = None, **kw: object
 ) -> tuple[AdelinoBoard, SimAdelinoBoard]:
     board = await open_servo_bus(config.servos, config.robot.joints, clock, on_offline=offline, **kw)  # type: ignore[arg-type]
     assert isinstance(board, AdelinoBoard) and isinstance(board.peer, SimAdelinoBoard)
+    _PAIRS[:] = [(board, board.peer)]
     return board, board.peer
+
+
+async def settled(board: AdelinoBoard, sim: SimAdelinoBoard, limit_s: float = 5.0) -> None:
+    """Virtual time: every byte either side wrote has reached the other before the clock moves on (the
+    pty's kernel side hands bytes over in wall time, however busy the machine; the clock must not race it)."""
+    deadline = time.monotonic() + limit_s
+    while time.monotonic() < deadline:
+        link = board._link
+        if link is None or not link.alive or not sim.pty.is_open:
+            return
+        if link.bytes_read >= sim.pty.bytes_sent and sim.bytes_received >= link.bytes_written:
+            return
+        sim.pty.read_now()
+        await asyncio.sleep(0.0005)
 
 
 async def run_for(clock: ManualClock, seconds: float) -> None:
     """Advance the manual clock a board period at a time, letting the pty carry the bytes each step."""
     for _ in range(round(seconds / PERIOD_S)):
+        for board, sim in _PAIRS:
+            await settled(board, sim)
         await clock.advance(PERIOD_S)
         await asyncio.sleep(0.001)
+        for board, sim in _PAIRS:
+            await settled(board, sim)
 
 
 async def started(

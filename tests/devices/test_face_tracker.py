@@ -245,12 +245,23 @@ def test_the_player_is_kept_among_spectators_nearest_first_then_continuity() -> 
         t = i / FPS
         target = faces.update([box_at((-1.0 + 0.02 * i, 1.6, 3.6)), box_at((0.2 + 0.01 * i, 1.6, 1.6))], t)
         assert target is not None and target.position_m[2] == pytest.approx(1.6, abs=0.05)
-    # the player looks down at the keys (no face) long enough to be lost: the spectator is taken …
-    for i in range(10, 40):
+    # the player looks down at the keys (no face) long enough to be lost: the spectator is not taken …
+    for i in range(10, 90):
+        target = faces.update([box_at(spectator)], i / FPS)
+        assert target is not None and target.position_m[2] == pytest.approx(1.6, abs=0.05)
+    assert target is not None and not target.visible
+    # … and the player's face, when it is back, is the one followed
+    target = faces.update([box_at(spectator), box_at(player)], 90 / FPS)
+    assert target is not None and target.visible and target.position_m == pytest.approx(player, abs=1e-3)
+
+
+def test_a_spectator_followed_first_gives_way_to_the_player_who_comes_nearer() -> None:
+    faces = tracker()
+    spectator, player = (-1.0, 1.6, 3.6), (0.2, 1.6, 1.6)
+    for i in range(5):  # nobody on the piano yet: the spectator is the face there is
         target = faces.update([box_at(spectator)], i / FPS)
     assert target is not None and target.position_m[2] == pytest.approx(3.6, abs=0.05)
-    # … until the player's face is back, markedly nearer the lens: the player again, at once
-    target = faces.update([box_at(spectator), box_at(player)], 40 / FPS)
+    target = faces.update([box_at(spectator), box_at(player)], 5 / FPS)  # the player steps on
     assert target is not None and target.position_m == pytest.approx(player, abs=1e-3)
 
 

@@ -33,6 +33,7 @@ logger = logging.getLogger(__name__)
 
 GATE_M = 0.5  # a face this far from the followed one (plus how far a person can walk since) is someone else
 SWITCH_NEARER_M = 0.8  # a face this much nearer the lens than the followed one is the player's
+NEARER_CHECK_FRAMES = 10  # while following, the whole frame is searched this often for a nearer face
 MAX_WALK_M_S = 2.5  # the fastest a player moves, for that gate
 # The distance comes from the median box width of the last few frames: the cascade now and then
 # boxes a face 15 % small for one frame (clutter behind it), which would throw it 0.4 m back.
@@ -112,6 +113,7 @@ class FaceTracker:
         self.tracked: Face | None = None  # the followed face's box when last seen; None when following no one
         self._measured: np.ndarray | None = None  # its unfiltered position when last seen
         self.seen_t = 0.0  # when the followed face was last seen
+        self.range_m: float | None = None  # the followed face's distance from the lens (kept once lost)
         self._estimate: Vec3 | None = None  # filtered position: what is published
 
     @classmethod
@@ -140,9 +142,8 @@ class FaceTracker:
             gate_m = GATE_M + MAX_WALK_M_S * (t - self.seen_t)
             distances = [float(np.linalg.norm(p - self._measured)) for p in points]
             nearest = int(np.argmin(distances)) if distances else -1
-            origin = np.asarray(self.camera.position_m)
-            ranges = [float(np.linalg.norm(p - origin)) for p in points]
-            followed_range = float(np.linalg.norm(self._measured - origin))
+            ranges = self._ranges(points)
+            followed_range = float(np.linalg.norm(self._measured - np.asarray(self.camera.position_m)))
             closest = int(np.argmin(ranges)) if ranges else -1
             if closest >= 0 and ranges[closest] < followed_range - SWITCH_NEARER_M:
                 logger.info("face: switching to one %.1f m nearer the lens", followed_range - ranges[closest])
@@ -155,8 +156,13 @@ class FaceTracker:
                 return FaceTarget(self._estimate, t, visible=True)  # a short loss: hold
             logger.info("face lost: unseen for %.1f s", t - self.seen_t)
             self.tracked, self._measured = None, None
-        if faces:
-            largest = max(range(len(faces)), key=lambda i: faces[i].area_px2)
+        ranges = self._ranges(points)
+        # A face markedly farther than the player last followed is a spectator behind the piano.
+        eligible = [
+            i for i in range(len(faces)) if self.range_m is None or ranges[i] <= self.range_m + SWITCH_NEARER_M
+        ]
+        if eligible:
+            largest = max(eligible, key=lambda i: faces[i].area_px2)
             self._filter.reset()
             self._widths.clear()
             target = self._follow(faces[largest], points[largest], t)
@@ -166,8 +172,13 @@ class FaceTracker:
             return None
         return FaceTarget(self._estimate, t, visible=False)
 
+    def _ranges(self, points: Sequence[np.ndarray]) -> list[float]:
+        origin = np.asarray(self.camera.position_m)
+        return [float(np.linalg.norm(p - origin)) for p in points]
+
     def _follow(self, face: Face, point: np.ndarray, t: float) -> FaceTarget:
         self.tracked, self._measured, self.seen_t = face, point, t
+        self.range_m = float(np.linalg.norm(point - np.asarray(self.camera.position_m)))
         self._widths.append(face.w)
         u, v = face.eyes_px
         steady = self.camera.locate(u, v, statistics.median(self._widths), self.face_width_m)
@@ -222,7 +233,8 @@ class FaceTracking:
         self.motion = MotionCue(self.camera)
         self.moving: BodyMotion | None = None  # the bodies that moved in the last frame
         self.frames = 0
-        self.full_searches = 0
+        self.full_searches = 0  # whole-frame searches because the followed face was not where it was
+        self.nearer_checks = 0  # whole-frame searches for a nearer face (the player, among spectators)
 
     def step(self, source: FrameSource, t: float) -> FaceTarget | None:
         """Grab a frame from `source` (it is taken to show game time `t`) and track it."""
@@ -240,7 +252,10 @@ class FaceTracking:
         self.frames += 1
         followed = self.tracker.tracked
         faces: list[Face] = []
-        if followed is not None:
+        if followed is not None and self.frames % NEARER_CHECK_FRAMES == 0:
+            self.nearer_checks += 1
+            faces = self.detector.detect(frame)
+        elif followed is not None:
             walked_m = SEARCH_WALK_M_S * max(0.0, t - self.tracker.seen_t)
             reach = min(MAX_SEARCH_REACH, NEAR_SEARCH_MARGIN + walked_m / self.tracker.face_width_m)
             faces = self.detector.detect_near(frame, followed, reach)

@@ -118,8 +118,10 @@ class _BoardLink(SerialLink):
         self._on_frame = on_frame
         self._write_lock = threading.Lock()
         self.bytes_written = 0
+        self.bytes_read = 0
 
     def data_received(self, data: bytes) -> None:
+        self.bytes_read += len(data)
         for item in self._parser.feed(data):
             if isinstance(item, (StateFrame, CorruptFrame)):
                 self._on_frame(item)

@@ -48,6 +48,7 @@ class PtyPeer:
         self._port_name = ""
         self._folder: Path | None = None  # holds the stable link to the current pty
         self.plugged = False
+        self.bytes_sent = 0  # to the driver, written or queued (virtual-time tests wait for them to arrive)
 
     @property
     def port_name(self) -> str:
@@ -126,6 +127,7 @@ class PtyPeer:
         """Write to the driver: at once, or queued behind what the port has not taken yet."""
         if self._master_fd is None or self._loop is None:
             return
+        self.bytes_sent += len(data)
         if self._outbox:
             self._outbox += data
             return
