@@ -47,7 +47,7 @@ async def open_board(
     return board, board.peer
 
 
-async def settled(board: AdelinoBoard, sim: SimAdelinoBoard, limit_s: float = 5.0) -> None:
+async def settled(board: AdelinoBoard, sim: SimAdelinoBoard, limit_s: float = 1.0) -> None:
     """Virtual time: every byte either side wrote has reached the other before the clock moves on (the
     pty's kernel side hands bytes over in wall time, however busy the machine; the clock must not race it)."""
     deadline = time.monotonic() + limit_s

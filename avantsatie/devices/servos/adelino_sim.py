@@ -311,6 +311,7 @@ class SimAdelinoBoard:
     def _port_opened(self) -> None:
         """The driver opened the port: a frame from before may still arrive, then (DTR) the Uno resets."""
         with self._lock:
+            self.pty.bytes_sent = self.bytes_received = 0  # this open's bytes (the open flushed the rest)
             stale = None
             if self.twin.stale_frame and self.powered and not self.silent and not self.booting:
                 stale = self.state()
