@@ -130,7 +130,7 @@ def test_the_largest_face_is_chosen_then_the_nearest_is_followed() -> None:
     assert first is not None and first.position_m == pytest.approx(near_big, abs=1e-3)
     faces = tracker()
     faces.update([box_at(far_small)], 0.0)  # alone at first: followed
-    bigger_newcomer = (0.5, 1.6, 1.3)
+    bigger_newcomer = (0.5, 1.6, 2.5)  # nearer, but not markedly (a spectator's distance is far behind)
     for i in range(1, 10):  # the followed face walks a little; a bigger one stands nearer the camera
         moved = (-0.6 + 0.02 * i, 1.6, 3.0)
         target = faces.update([box_at(bigger_newcomer), box_at(moved)], i / FPS)
