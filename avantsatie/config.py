@@ -519,6 +519,9 @@ class CameraConfig(Model):
     horizontal_fov_deg: Annotated[float, Field(gt=1, lt=179)] = 74.0
     face_width_m: PositiveFloat = 0.15
     lost_timeout_s: PositiveFloat = 1.5
+    # A face farther from the lens than this is someone behind the play area (a spectator), never the
+    # player: the configured camera sees the piano's far corners 3.9 m away.
+    player_max_distance_m: PositiveFloat = 4.6
     detect_scale: Annotated[float, Field(gt=0, le=1)] = 0.85
     filter_min_cutoff_hz: PositiveFloat = 1.0
     filter_beta: NonNegativeFloat = 0.5

@@ -105,9 +105,14 @@ def box_at(point: Point, width_m: float = 0.15) -> Face:
     return Face(u - w / 2, v - EYE_LINE_FRACTION * w, w, w)
 
 
-def tracker(lost_timeout_s: float = 1.5) -> FaceTracker:
+def tracker(lost_timeout_s: float = 1.5, max_range_m: float = math.inf) -> FaceTracker:
     return FaceTracker(
-        level_camera(), face_width_m=0.15, lost_timeout_s=lost_timeout_s, min_cutoff_hz=1.0, beta=0.5
+        level_camera(),
+        face_width_m=0.15,
+        lost_timeout_s=lost_timeout_s,
+        min_cutoff_hz=1.0,
+        beta=0.5,
+        max_range_m=max_range_m,
     )
 
 
@@ -237,7 +242,7 @@ def test_a_walking_player_is_followed_with_little_lag_and_jitter() -> None:
 
 
 def test_the_player_is_kept_among_spectators_nearest_first_then_continuity() -> None:
-    faces = tracker(lost_timeout_s=0.5)
+    faces = tracker(lost_timeout_s=0.5, max_range_m=3.0)  # the play area ends 3 m from this lens
     player, spectator = (0.2, 1.6, 1.6), (-1.0, 1.6, 3.6)
     first = faces.update([box_at(spectator), box_at(player)], 0.0)
     assert first is not None and first.position_m == pytest.approx(player, abs=1e-3)  # the nearest
@@ -255,8 +260,8 @@ def test_the_player_is_kept_among_spectators_nearest_first_then_continuity() -> 
     assert target is not None and target.visible and target.position_m == pytest.approx(player, abs=1e-3)
 
 
-def test_a_spectator_followed_first_gives_way_to_the_player_who_comes_nearer() -> None:
-    faces = tracker()
+def test_a_face_followed_first_gives_way_to_one_markedly_nearer() -> None:
+    faces = tracker()  # someone at the back of the room, with no limit to the play area
     spectator, player = (-1.0, 1.6, 3.6), (0.2, 1.6, 1.6)
     for i in range(5):  # nobody on the piano yet: the spectator is the face there is
         target = faces.update([box_at(spectator)], i / FPS)

@@ -1,9 +1,10 @@
 """Face tracking: which face the robot follows, where it is in the robot frame, and the task that runs it.
 
 The pure core is `FaceTracker.update(faces, t)`: choose the largest face (the nearest: the player stands
-on the piano, spectators behind it), then stick to the one nearest to where the followed face was — unless
-another face is markedly nearer the lens (`SWITCH_NEARER_M`): that is the player, and the followed one a
-spectator taken while the player's face was unseen; turn its box into a 3D point (camera pose and field of
+on the piano, spectators behind it; a face beyond `player_max_distance_m` is never taken), then stick to
+the one nearest to where the followed face was — unless another face is markedly nearer the lens
+(`SWITCH_NEARER_M`): that is the player, and the followed one someone else taken while the player's face
+was unseen; turn its box into a 3D point (camera pose and field of
 view, distance from the face's width); smooth it with a One Euro filter; hold it through short
 losses and report it lost after `lost_timeout_s`. `run_face_tracking` is the thin asyncio shell:
 one frame per 1/fps game seconds, grabbed, detected and tracked in a worker thread; the same frames
@@ -100,6 +101,7 @@ class FaceTracker:
         lost_timeout_s: float,
         min_cutoff_hz: float,
         beta: float,
+        max_range_m: float = math.inf,
     ) -> None:
         if not face_width_m > 0:
             raise ValueError(f"face width {face_width_m} m is not positive (expected about 0.15 m)")
@@ -108,12 +110,13 @@ class FaceTracker:
         self.camera = camera
         self.face_width_m = face_width_m
         self.lost_timeout_s = lost_timeout_s
+        self.max_range_m = max_range_m
         self._filter = OneEuroFilter(min_cutoff_hz, beta)
         self._widths: deque[float] = deque(maxlen=WIDTH_MEDIAN_FRAMES)
         self.tracked: Face | None = None  # the followed face's box when last seen; None when following no one
         self._measured: np.ndarray | None = None  # its unfiltered position when last seen
         self.seen_t = 0.0  # when the followed face was last seen
-        self.range_m: float | None = None  # the followed face's distance from the lens (kept once lost)
+
         self._estimate: Vec3 | None = None  # filtered position: what is published
 
     @classmethod
@@ -124,6 +127,7 @@ class FaceTracker:
             lost_timeout_s=config.lost_timeout_s,
             min_cutoff_hz=config.filter_min_cutoff_hz,
             beta=config.filter_beta,
+            max_range_m=config.player_max_distance_m,
         )
 
     def locate(self, face: Face) -> np.ndarray:
@@ -138,6 +142,10 @@ class FaceTracker:
         position while seen, the last one held while unseen up to the timeout, then `visible` False.
         """
         points = [self.locate(face) for face in faces]
+        near = [
+            i for i, r in enumerate(self._ranges(points)) if r <= self.max_range_m
+        ]  # not behind the piano
+        faces, points = [faces[i] for i in near], [points[i] for i in near]
         if self.tracked is not None and self._measured is not None and self._estimate is not None:
             gate_m = GATE_M + MAX_WALK_M_S * (t - self.seen_t)
             distances = [float(np.linalg.norm(p - self._measured)) for p in points]
@@ -156,13 +164,8 @@ class FaceTracker:
                 return FaceTarget(self._estimate, t, visible=True)  # a short loss: hold
             logger.info("face lost: unseen for %.1f s", t - self.seen_t)
             self.tracked, self._measured = None, None
-        ranges = self._ranges(points)
-        # A face markedly farther than the player last followed is a spectator behind the piano.
-        eligible = [
-            i for i in range(len(faces)) if self.range_m is None or ranges[i] <= self.range_m + SWITCH_NEARER_M
-        ]
-        if eligible:
-            largest = max(eligible, key=lambda i: faces[i].area_px2)
+        if faces:
+            largest = max(range(len(faces)), key=lambda i: faces[i].area_px2)
             self._filter.reset()
             self._widths.clear()
             target = self._follow(faces[largest], points[largest], t)
@@ -178,7 +181,6 @@ class FaceTracker:
 
     def _follow(self, face: Face, point: np.ndarray, t: float) -> FaceTarget:
         self.tracked, self._measured, self.seen_t = face, point, t
-        self.range_m = float(np.linalg.norm(point - np.asarray(self.camera.position_m)))
         self._widths.append(face.w)
         u, v = face.eyes_px
         steady = self.camera.locate(u, v, statistics.median(self._widths), self.face_width_m)
