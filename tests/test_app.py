@@ -2,17 +2,27 @@
 
 from __future__ import annotations
 
+import asyncio
 import json
 import os
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Coroutine
 from pathlib import Path
+from typing import Any
 
 import pytest
 
+from avantsatie.cli import load_all
+from avantsatie.clock import ManualClock
+from avantsatie.config import Condition
+from avantsatie.day import Day, Outcome, RunOptions
 from avantsatie.game.session import read_events
+from avantsatie.latest import Latest
+from avantsatie.messages import NoteEvent, RobotIntent, ScreenKind, ScreenState
+from avantsatie.operator import CONSOLE, NotApplicable, Operator, UnknownAction
 from tests.conftest import REPO, SUBPROCESS_ENV, WriteConfig
 
 RUN = ["run", "--sim", "--headless", "--autoplay", "trial-and-error", "--seed", "2"]
@@ -243,3 +253,161 @@ def test_a_forced_exit_is_bounded_when_the_servos_take_no_byte(write_config: Wri
         servos.close()
     assert code == 143 and "second SIGTERM: forced exit" in err, err
     assert "torque off not confirmed by servo id(s) [1, 2, 3, 4, 5]: switch the servo power off" in err
+
+
+# ---- the day and the operator, each without the rest (no devices, a clock that moves when told) ------
+
+
+class RobotDouble:
+    """What the day and the operator ask of the robot, counted; `online` is what the next check finds."""
+
+    def __init__(self, online: bool = True) -> None:
+        self.resting = False
+        self.online = online
+        self.restarts = 0
+        self.conditions: list[str] = []
+        self.calls: list[str] = []
+
+    def set_condition(self, condition: Condition) -> None:
+        self.conditions.append(condition.value)
+
+    def controller_stats(self) -> dict[str, object] | None:
+        return {"ticks": 1}
+
+    async def recheck(self) -> dict[str, object]:
+        return {"online": self.online, "answered": [1] if self.online else [], "missing": {}}
+
+    async def restart(self) -> None:
+        self.restarts += 1
+        self.online = True
+
+    async def rest(self) -> None:
+        self.calls.append("rest")
+        self.resting = True
+        await asyncio.sleep(0)
+
+    async def wake(self) -> None:
+        self.calls.append("wake")
+        await asyncio.sleep(0)
+        self.resting = False
+
+
+class DayUnderTest:
+    """A Day and its Operator on a ManualClock, writing under `root`; the stops it asked for."""
+
+    def __init__(self, root: Path, robot: RobotDouble, sessions: int) -> None:
+        config, pieces = load_all(None)
+        self.clock = ManualClock()
+        self.stops: list[tuple[int, str]] = []
+        self.day = Day(
+            config.all_sim(),
+            pieces,
+            RunOptions(condition=Condition.ERIK, sessions=sessions, session_root=root),
+            self.clock,
+            Latest(ScreenState(ScreenKind.START)),
+            Latest(RobotIntent()),
+            robot,
+            play_note=lambda note, duration_s: None,
+            stop=lambda code, reason: self.stops.append((code, reason)),
+        )
+        self.operator = Operator(self.day, robot)
+        self.operator.spawn = self.spawn
+        self.tasks: list[asyncio.Task[object]] = []
+
+    def spawn(self, coro: Coroutine[Any, Any, Any], name: str) -> asyncio.Task[Any]:
+        task = asyncio.create_task(coro, name=name)
+        self.tasks.append(task)
+        return task
+
+    def events(self, index: int) -> list[dict[str, Any]]:
+        current = self.day.current
+        assert current is not None and current.index == index
+        return read_events(current.log.folder)
+
+
+async def test_the_day_plays_sessions_in_turn_and_checks_the_robot_between_them(tmp_path: Path) -> None:
+    robot = RobotDouble(online=False)  # went offline in the first session: the check restarts it
+    under = DayUnderTest(tmp_path, robot, sessions=3)
+    day, operator, clock = under.day, under.operator, under.clock
+    day.open_session(0)
+    run = asyncio.create_task(day.run(under.spawn))
+    for index in range(3):
+        await clock.advance(1.0)
+        assert day.current is not None and day.current.index == index
+        assert day.current.participant == f"anon-{index + 1:03d}"
+        assert operator.act("abort", CONSOLE).detail == "session aborted"
+        with pytest.raises(NotApplicable, match="already ending"):
+            operator.act("abort", CONSOLE)
+        await clock.advance(1.0)
+    await run
+    assert under.stops == [(0, "aborted by the operator")]  # the last session is left for the app to close
+    last = day.current
+    assert last is not None and last.index == 2
+    day.close_session(last, Outcome(0, "aborted by the operator"))
+    folders = sorted(p for p in tmp_path.iterdir() if p.is_dir())
+    assert len(folders) == 3 and day.outcomes == {"aborted": 3}
+    checks = [[e for e in read_events(f) if e["type"] == "robot_check"] for f in folders]
+    assert checks[0] == []
+    assert checks[1][0]["online"] is False and checks[1][0]["restarted"] is True
+    assert checks[2][0]["online"] is True and "restarted" not in checks[2][0]
+    assert robot.restarts == 1 and day.faults == 1
+    assert day.summary_line() == "day: 3 sessions (3 aborted), 1 faults"
+    for folder in folders:
+        ops = [e for e in read_events(folder) if e["type"] == "operator"]
+        assert [(e["action"], e["source"]) for e in ops] == [("abort", "console"), ("abort", "console")]
+        assert json.loads((folder / "summary.json").read_text())["outcome"] == "aborted"
+
+
+async def test_the_operator_checks_each_action_and_logs_it_with_its_source(tmp_path: Path) -> None:
+    robot = RobotDouble()
+    under = DayUnderTest(tmp_path, robot, sessions=1)
+    day, operator, clock = under.day, under.operator, under.clock
+    current = day.open_session(0)
+    run = asyncio.create_task(day.run(under.spawn))
+    await clock.advance(1.0)
+    with pytest.raises(NotApplicable, match="not paused"):
+        operator.act("resume", CONSOLE)
+    assert operator.act("pause", CONSOLE).detail == "paused"
+    assert operator.view().paused and current.clock.paused
+    with pytest.raises(NotApplicable, match="already paused"):
+        operator.act("pause", CONSOLE)
+    day.note(NoteEvent(62, 100, 1, True, clock.now()))  # ignored while paused, and logged
+    operator.key("pause")  # F2 toggles: resumes
+    assert not current.clock.paused
+    with pytest.raises(NotApplicable, match="awake"):
+        operator.act("wake", CONSOLE)
+    done = operator.act("rest", CONSOLE)
+    with pytest.raises(NotApplicable, match="busy"):
+        operator.act("wake", CONSOLE)
+    assert done.finished is not None and await done.finished == "resting, torque off"
+    assert robot.resting and operator.view().robot_resting
+    operator.key("robot")  # F3 toggles: wakes
+    await asyncio.gather(*under.tasks)
+    assert robot.calls == ["rest", "wake"] and not robot.resting
+    with pytest.raises(NotApplicable, match="already waiting for the next participant"):
+        operator.act("next", CONSOLE)
+    with pytest.raises(UnknownAction, match="pause, resume, rest, wake, abort, next"):
+        operator.act("dance", CONSOLE)
+    operator.key("help")
+    assert operator.view().help
+    operator.key("abort")
+    await clock.advance(1.0)
+    await run
+    ops = [(e["action"], e["detail"], e["source"]) for e in under.events(0) if e["type"] == "operator"]
+    assert ops == [
+        ("resume", "not paused", "console"),
+        ("pause", "paused", "console"),
+        ("pause", "already paused", "console"),
+        ("pause", "resumed", "keyboard"),
+        ("wake", "the robot is awake", "console"),
+        ("rest", "resting, torque off", "console"),
+        ("wake", "busy: the robot is being rested, woken or started", "console"),
+        ("rest", "resting, torque off", "console"),  # done
+        ("robot", "waking", "keyboard"),
+        ("robot", "awake", "keyboard"),  # done
+        ("next", "already waiting for the next participant", "console"),
+        ("dance", "nothing to do", "console"),
+        ("abort", "session aborted", "keyboard"),
+    ]
+    ignored = [e for e in under.events(0) if e["type"] == "note_ignored"]
+    assert [(e["note"], e["reason"]) for e in ignored] == [(62, "paused")]
