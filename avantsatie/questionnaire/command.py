@@ -7,7 +7,6 @@ import asyncio
 import contextlib
 import csv
 import signal
-import socket
 import sys
 from collections.abc import Coroutine
 from pathlib import Path
@@ -80,22 +79,9 @@ def _fail(err: ConfigError) -> int:
     return EXIT_CONFIG
 
 
-def _reachable_address(host: str) -> str:
-    """The address to put in the URL: the machine's LAN address when listening on every interface."""
-    if host not in ("0.0.0.0", "::", ""):
-        return f"[{host}]" if ":" in host else host
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
-        try:
-            probe.connect(
-                ("10.254.254.254", 1)
-            )  # a UDP connect sends nothing; it picks the outgoing interface
-            return str(probe.getsockname()[0])
-        except OSError:
-            return socket.gethostname()
-
-
 def cmd_serve(args: argparse.Namespace) -> int:
     from avantsatie.questionnaire.server import Questionnaire, bind, serve
+    from avantsatie.web import reachable_address
 
     try:
         session = store.read_session(args.session)
@@ -117,7 +103,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
         print(f"answers written to {path}", flush=True)
 
     q = Questionnaire(session, args.lang, on_submit=submitted)
-    print(f"http://{_reachable_address(args.host)}:{port}{q.path}", flush=True)
+    print(f"http://{reachable_address(args.host)}:{port}{q.path}", flush=True)
     if args.host == LOCAL_HOST:
         print(
             f"listening on {LOCAL_HOST} only (this computer); --host 0.0.0.0 lets a tablet connect",

@@ -1,7 +1,5 @@
-"""The questionnaire web server: one page, for one session's participant, behind an access token.
-
-aiohttp, because the program is one asyncio process and aiohttp is an asyncio server and HTTP stack
-in one well-kept package (no separate ASGI server to run, a test server in the same event loop).
+"""The questionnaire web server: one page, for one session's participant, behind an access token
+(the server code it shares with the operator console is avantsatie/web.py).
 
 GET /?token=T → the form; POST /?token=T → 422 with the form listing what is missing, or the answers
 stored (303 to the thanks page); 409 once submitted, until `questionnaire reopen`. Anything without the
@@ -10,28 +8,24 @@ token → 403. Every page forbids loading anything from elsewhere (Content-Secur
 
 from __future__ import annotations
 
-import asyncio
 import logging
-import secrets
 import socket
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from aiohttp import web
 
+from avantsatie import web as shared
 from avantsatie.questionnaire import page, store
 from avantsatie.questionnaire.order import item_order, sections_for
 from avantsatie.questionnaire.submission import check_form
 
 log = logging.getLogger(__name__)
 
-HEADERS = {
-    "Content-Security-Policy": "default-src 'none'; style-src 'unsafe-inline'; img-src data:;"
-    " form-action 'self'; base-uri 'none'; frame-ancestors 'none'",
-    "Referrer-Policy": "no-referrer",
-    "Cache-Control": "no-store",
-    "X-Content-Type-Options": "nosniff",
-}
+HEADERS = shared.headers(
+    "default-src 'none'; style-src 'unsafe-inline'; img-src data:;"
+    " form-action 'self'; base-uri 'none'; frame-ancestors 'none'"
+)
 
 
 @dataclass(slots=True)
@@ -41,7 +35,7 @@ class Questionnaire:
 
     session: store.SessionInfo
     lang: str
-    token: str = field(default_factory=lambda: secrets.token_urlsafe(18))
+    token: str = field(default_factory=shared.new_token)
     started_utc: str | None = None
     on_submit: Callable[[str], None] | None = None
 
@@ -54,16 +48,11 @@ KEY: web.AppKey[Questionnaire] = web.AppKey("questionnaire", Questionnaire)
 
 
 def _html(text: str, status: int = 200) -> web.Response:
-    return web.Response(text=text, status=status, content_type="text/html", charset="utf-8", headers=HEADERS)
+    return shared.text_response(text, status=status, extra=HEADERS)
 
 
-@web.middleware
-async def _token_required(request: web.Request, handler: Callable) -> web.StreamResponse:
-    q = request.app[KEY]
-    given = request.query.get("token", "")
-    if not secrets.compare_digest(given.encode(), q.token.encode()):
-        return _html(page.message_page(q.lang, "forbidden"), status=403)
-    return await handler(request)
+async def _forbidden(request: web.Request) -> web.StreamResponse:
+    return _html(page.message_page(request.app[KEY].lang, "forbidden"), status=403)
 
 
 async def _get(request: web.Request) -> web.StreamResponse:
@@ -107,34 +96,17 @@ async def _post(request: web.Request) -> web.StreamResponse:
 
 def build_app(questionnaire: Questionnaire) -> web.Application:
     """The aiohttp application serving `questionnaire`."""
-    app = web.Application(middlewares=[_token_required], client_max_size=64 * 1024)
+    token = shared.token_required(lambda request: request.app[KEY].token, _forbidden)
+    app = web.Application(middlewares=[token], client_max_size=64 * 1024)
     app[KEY] = questionnaire
     app.router.add_get("/", _get)
     app.router.add_post("/", _post)
     return app
 
 
-def bind(host: str, port: int) -> socket.socket:
-    """A listening socket on host:port (port 0: any free port); OSError if it cannot be had."""
-    family, kind, proto, _, address = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)[0]
-    sock = socket.socket(family, kind, proto)
-    try:
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        sock.bind(address)
-        sock.listen(16)
-    except OSError:
-        sock.close()
-        raise
-    sock.setblocking(False)
-    return sock
+bind = shared.bind  # the questionnaire's command binds before it prints the URL
 
 
 async def serve(questionnaire: Questionnaire, sock: socket.socket) -> None:
-    """Serve on the bound socket until cancelled."""
-    runner = web.AppRunner(build_app(questionnaire), access_log=None)
-    await runner.setup()
-    try:
-        await web.SockSite(runner, sock).start()
-        await asyncio.Event().wait()
-    finally:
-        await runner.cleanup()
+    """Serve `questionnaire` on the bound socket until cancelled."""
+    await shared.serve(build_app(questionnaire), sock, shutdown_timeout_s=60.0)
