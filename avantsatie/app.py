@@ -26,11 +26,14 @@ import math
 import os
 import random
 import signal
+import socket
 import sys
 from typing import Any
 
 from avantsatie.clock import MonotonicClock
 from avantsatie.config import Backend, Condition, Config
+from avantsatie.console.camera import CameraTap
+from avantsatie.console.status import FaultBook
 from avantsatie.day import Day, Outcome, RunOptions, Spawn
 from avantsatie.devices.piano.factory import open_piano
 from avantsatie.devices.servos.sim import SimServoBus
@@ -101,7 +104,13 @@ class App:
     """The installation's one process: builds the clock, the devices, the day and the operator, and wires
     them; runs them as one task group and stops them in reverse."""
 
-    def __init__(self, config: Config, pieces: tuple[Piece, ...], options: RunOptions) -> None:
+    def __init__(
+        self,
+        config: Config,
+        pieces: tuple[Piece, ...],
+        options: RunOptions,
+        console_sock: socket.socket | None = None,
+    ) -> None:
         self.config = config
         self.pieces = pieces
         self.options = options
@@ -114,6 +123,9 @@ class App:
         self.sound: SoundPlayer | None = None
         self.rest_rad = tuple(math.radians(a) for a in config.robot.rest_deg)
         self.world: SimWorld | None = None
+        self.console_sock = console_sock  # bound by `run` (a port in use stopped it there)
+        self.camera = CameraTap()
+        self.device_faults = FaultBook()
         if config.piano.backend is Backend.SIM:
             self.world = SimWorld(config, pieces, self.clock, self.rng, self.screen.get, options.autoplay)
         self.rig = RobotRig(
@@ -125,6 +137,7 @@ class App:
             servo_port=options.servo_port,
             on_offline=self._robot_offline,
             seed=options.seed or 0,
+            frame_tap=self.camera.wrap if console_sock is not None else None,
         )
         self.robot = RobotSwitch(self.rig, self.status)
         self.day = Day(
@@ -198,6 +211,8 @@ class App:
 
                 self.robot.spawn = self.operator.spawn = start
                 start(self._projector().run(), "projector")
+                if self.console_sock is not None:
+                    start(self._console(self.console_sock), "console")
                 await self._start_robot()
                 peer = self.rig.bus.peer if self.rig.bus is not None else None
                 if self.world is not None and isinstance(peer, SimServoBus):
@@ -226,6 +241,38 @@ class App:
         if outcome.code != EXIT_OK:
             print(f"avantsatie: stopped: {outcome.reason}", file=sys.stderr, flush=True)
         return outcome.code
+
+    # ---- the operator's console -------------------------------------------------------------
+    async def _console(self, sock: socket.socket) -> None:
+        """Serve the console (its link on stdout); a console that fails is logged, the day goes on."""
+        from avantsatie.console.camera import Snapshots
+        from avantsatie.console.server import Console, console_url, serve
+        from avantsatie.console.status import Sources, StatusReport
+
+        sources = Sources(
+            config=self.config,
+            day=self.day,
+            operator=self.operator,
+            device_status=self.status.get,
+            screen=self.screen.get,
+            bus=lambda: self.rig.bus,
+            controller=lambda: self.rig.controller,
+            camera=self.camera,
+            faults=self.device_faults,
+            sessions_folder=self.config.output_path(self.options.session_root),
+        )
+        console = Console(
+            StatusReport(sources),
+            Snapshots(self.camera, self.config.camera),
+            self.rig.face.get,
+            self.operator,
+        )
+        host = self.options.console[0] if self.options.console is not None else self.config.console.host
+        print(f"console: {console_url(sock, host, console)}", flush=True)
+        try:
+            await serve(console, sock)
+        except Exception as err:  # the installation plays on without its console
+            logger.error("console: stopped: %s: %s", type(err).__name__, err, exc_info=True)
 
     # ---- the robot -------------------------------------------------------------------------
     def _robot_intent(self) -> RobotIntent:
@@ -276,6 +323,7 @@ class App:
         status = self.status.get()
         self.status.set(dataclasses.replace(status, robot_online=False, detail=reason))
         self.day.faults += 1
+        self.device_faults.record("servos", reason)
         current = self.day.current
         if current is not None:
             current.log.write("robot_offline", current.clock.now(), reason=reason)
@@ -340,6 +388,8 @@ class App:
 
     def _piano_status(self, connected: bool, detail: str) -> None:
         self.status.set(dataclasses.replace(self.status.get(), piano_connected=connected, detail=detail))
+        if not connected:
+            self.device_faults.record("piano", detail)
         session = self.day.latest_log
         if session is not None:
             session.write(
@@ -347,9 +397,11 @@ class App:
             )
 
 
-def run_app(config: Config, pieces: tuple[Piece, ...], options: RunOptions) -> int:
-    """Run the game to its end; returns the exit code."""
-    app = App(config, pieces, options)
+def run_app(
+    config: Config, pieces: tuple[Piece, ...], options: RunOptions, console_sock: socket.socket | None = None
+) -> int:
+    """Run the game to its end; returns the exit code. `console_sock`: where to serve the console."""
+    app = App(config, pieces, options, console_sock)
     with contextlib.suppress(KeyboardInterrupt):
         return asyncio.run(app.run())
     return EXIT_SIGINT

@@ -9,6 +9,7 @@ import argparse
 import logging
 import logging.handlers
 import os
+import socket
 import sys
 from pathlib import Path
 from typing import NoReturn
@@ -134,6 +135,15 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="take each session's participant and condition from DIR/assignment.csv (`study new`)",
     )
+    run.add_argument(
+        "--console",
+        type=_console_address,
+        default=None,
+        metavar="[HOST:]PORT",
+        help="serve the operator's console (status, camera, actions; a phone's browser) on PORT; HOST"
+        " 0.0.0.0 lets the local network in (default: [console] host, this computer only). `run`"
+        " prints its link with a new access token. Without it, [console] enabled = true does the same",
+    )
     add_study_parser(sub)
     add_sessions_parser(sub)
 
@@ -258,6 +268,31 @@ def _visitors(text: str) -> tuple[Strategy, ...]:
     return visitors
 
 
+def _console_address(text: str) -> tuple[str | None, int]:
+    """`--console` value: PORT, HOST:PORT or [IPv6]:PORT (no host: the config's)."""
+    host, sep, port = text.rpartition(":")
+    try:
+        number = int(port)
+    except ValueError:
+        number = -1
+    if not 0 <= number <= 65535 or (sep and not host):
+        raise argparse.ArgumentTypeError(f"{text!r} (expected [HOST:]PORT, e.g. 8766 or 0.0.0.0:8766)")
+    return (host.strip("[]") if sep else None), number
+
+
+def _bind_console(
+    args: argparse.Namespace, config: Config
+) -> tuple[tuple[str, int] | None, socket.socket | None]:
+    """Where the console listens and its socket (None, None: no console); OSError when it cannot listen."""
+    from avantsatie.web import bind
+
+    if args.console is None and not config.console.enabled:
+        return None, None
+    host, port = args.console if args.console is not None else (None, config.console.port)
+    address = (host or config.console.host, port)
+    return address, bind(*address)
+
+
 def configure_day_log(folder: Path) -> Path:
     """One log file per day in the sessions folder (rotated at midnight, 60 days kept), at INFO."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -367,6 +402,12 @@ def cmd_run(args: argparse.Namespace) -> int:
                 return EXIT_CONFIG
         except ConfigError as err:
             return _report(err)
+    try:
+        console, console_sock = _bind_console(args, config)
+    except OSError as err:
+        where = "--console" if args.console is not None else f"[console] in {config.source}"
+        print(f"{where}: cannot listen on {_host_port(args, config)}: {err.strerror or err}", file=sys.stderr)
+        return EXIT_CONFIG
     if args.headless:
         os.environ["SDL_VIDEODRIVER"] = "dummy"
         os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
@@ -387,8 +428,14 @@ def cmd_run(args: argparse.Namespace) -> int:
         language=args.language,
         sessions=args.sessions,
         study_dir=args.study,
+        console=console,
     )
-    return run_app(config, pieces, options)
+    return run_app(config, pieces, options, console_sock)
+
+
+def _host_port(args: argparse.Namespace, config: Config) -> str:
+    host, port = args.console if args.console is not None else (None, config.console.port)
+    return f"{host or config.console.host}:{port}"
 
 
 def _run_refusal(args: argparse.Namespace, config: Config, session_root: Path) -> str | None:

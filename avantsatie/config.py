@@ -121,6 +121,17 @@ class OperatorConfig(Model):
     enabled: bool = False
 
 
+class ConsoleConfig(Model):
+    """The operator's console: the installation watched and steered from a phone's browser (`run
+    --console`); off unless enabled. `disk_warn_gb`: below this much free space where the sessions are
+    written, the console warns (recordings fill a disk)."""
+
+    enabled: bool = False
+    host: str = "127.0.0.1"
+    port: Annotated[int, Field(ge=0, le=65535)] = 8766
+    disk_warn_gb: NonNegativeFloat = 5.0
+
+
 class KeyGeometry(Model):
     """Where the floor piano lies, in the robot frame (origin at the robot's base, +Y up, +Z forward)."""
 
@@ -528,6 +539,7 @@ class Config(Model):
     sound: SoundConfig = SoundConfig()
     sim: SimConfig = SimConfig()
     operator: OperatorConfig = OperatorConfig()
+    console: ConsoleConfig = ConsoleConfig()
     tracking: TrackingConfig = TrackingConfig()
     source: Path = Field(default=DEFAULT_CONFIG, exclude=True)
     digest: str = Field(default="", exclude=True)

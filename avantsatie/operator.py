@@ -103,7 +103,6 @@ class Operator:
         name = logged_as or action
         current = self.sessions.current
         if action not in ACTIONS:
-            self._log(name, "nothing to do", source)
             raise UnknownAction(f"unknown action {action!r} (expected one of {', '.join(ACTIONS)})")
         finished: asyncio.Task[str] | None = None
         try:

@@ -21,6 +21,7 @@ from typing import Any
 from avantsatie.clock import Clock
 from avantsatie.config import Condition, Config
 from avantsatie.devices.camera.factory import open_camera_source
+from avantsatie.devices.camera.model import FrameSource
 from avantsatie.devices.camera.tracker import run_face_tracking
 from avantsatie.devices.servos.adelino_board import AdelinoBoard
 from avantsatie.devices.servos.factory import ServoDriver, open_servo_bus
@@ -49,6 +50,7 @@ class RobotRig:
         servo_port: str | None = None,
         on_offline: Callable[[str], None] | None = None,
         seed: int = 0,
+        frame_tap: Callable[[FrameSource], FrameSource] | None = None,
     ) -> None:
         self.config = config
         self.condition = condition
@@ -58,6 +60,7 @@ class RobotRig:
         self.servo_port = servo_port
         self.on_offline = on_offline
         self.seed = seed
+        self.frame_tap = frame_tap  # who else sees the tracker's frames (the console's camera view)
         self.face: Latest[FaceTarget | None] = Latest(None)  # the face tracker's latest, as it came
         self.player = PlayerEstimate.from_config(config)  # … fused with the piano: what the gaze follows
         self.bus: ServoDriver | None = None
@@ -117,6 +120,8 @@ class RobotRig:
         source = open_camera_source(
             self.config.camera, head_pose=self.head_pose, speed=self.clock.speed, seed=self.seed
         )
+        if self.frame_tap is not None:
+            source = self.frame_tap(source)
         tasks = [
             (self.controller.run(), "controller"),
             (self.bus.run_status_polls(), "servo-status"),

@@ -406,7 +406,6 @@ async def test_the_operator_checks_each_action_and_logs_it_with_its_source(tmp_p
         ("robot", "waking", "keyboard"),
         ("robot", "awake", "keyboard"),  # done
         ("next", "already waiting for the next participant", "console"),
-        ("dance", "nothing to do", "console"),
         ("abort", "session aborted", "keyboard"),
     ]
     ignored = [e for e in under.events(0) if e["type"] == "note_ignored"]
