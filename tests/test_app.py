@@ -9,21 +9,16 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Coroutine
 from pathlib import Path
-from typing import Any
 
 import pytest
 
-from avantsatie.cli import load_all
-from avantsatie.clock import ManualClock
-from avantsatie.config import Condition
-from avantsatie.day import Day, Outcome, RunOptions
+from avantsatie.day import Outcome
 from avantsatie.game.session import read_events
-from avantsatie.latest import Latest
-from avantsatie.messages import NoteEvent, RobotIntent, ScreenKind, ScreenState
-from avantsatie.operator import CONSOLE, NotApplicable, Operator, UnknownAction
+from avantsatie.messages import NoteEvent
+from avantsatie.operator import CONSOLE, NotApplicable, UnknownAction
 from tests.conftest import REPO, SUBPROCESS_ENV, WriteConfig
+from tests.day_doubles import DayUnderTest, RobotDouble
 
 RUN = ["run", "--sim", "--headless", "--autoplay", "trial-and-error", "--seed", "2"]
 
@@ -256,73 +251,6 @@ def test_a_forced_exit_is_bounded_when_the_servos_take_no_byte(write_config: Wri
 
 
 # ---- the day and the operator, each without the rest (no devices, a clock that moves when told) ------
-
-
-class RobotDouble:
-    """What the day and the operator ask of the robot, counted; `online` is what the next check finds."""
-
-    def __init__(self, online: bool = True) -> None:
-        self.resting = False
-        self.online = online
-        self.restarts = 0
-        self.conditions: list[str] = []
-        self.calls: list[str] = []
-
-    def set_condition(self, condition: Condition) -> None:
-        self.conditions.append(condition.value)
-
-    def controller_stats(self) -> dict[str, object] | None:
-        return {"ticks": 1}
-
-    async def recheck(self) -> dict[str, object]:
-        return {"online": self.online, "answered": [1] if self.online else [], "missing": {}}
-
-    async def restart(self) -> None:
-        self.restarts += 1
-        self.online = True
-
-    async def rest(self) -> None:
-        self.calls.append("rest")
-        self.resting = True
-        await asyncio.sleep(0)
-
-    async def wake(self) -> None:
-        self.calls.append("wake")
-        await asyncio.sleep(0)
-        self.resting = False
-
-
-class DayUnderTest:
-    """A Day and its Operator on a ManualClock, writing under `root`; the stops it asked for."""
-
-    def __init__(self, root: Path, robot: RobotDouble, sessions: int) -> None:
-        config, pieces = load_all(None)
-        self.clock = ManualClock()
-        self.stops: list[tuple[int, str]] = []
-        self.day = Day(
-            config.all_sim(),
-            pieces,
-            RunOptions(condition=Condition.ERIK, sessions=sessions, session_root=root),
-            self.clock,
-            Latest(ScreenState(ScreenKind.START)),
-            Latest(RobotIntent()),
-            robot,
-            play_note=lambda note, duration_s: None,
-            stop=lambda code, reason: self.stops.append((code, reason)),
-        )
-        self.operator = Operator(self.day, robot)
-        self.operator.spawn = self.spawn
-        self.tasks: list[asyncio.Task[object]] = []
-
-    def spawn(self, coro: Coroutine[Any, Any, Any], name: str) -> asyncio.Task[Any]:
-        task = asyncio.create_task(coro, name=name)
-        self.tasks.append(task)
-        return task
-
-    def events(self, index: int) -> list[dict[str, Any]]:
-        current = self.day.current
-        assert current is not None and current.index == index
-        return read_events(current.log.folder)
 
 
 async def test_the_day_plays_sessions_in_turn_and_checks_the_robot_between_them(tmp_path: Path) -> None:
