@@ -97,7 +97,7 @@ async def playing(s: Served) -> asyncio.Task[None]:
     """The day's first session open and playing (its start screen)."""
     s.under.day.open_session(0)
     task = asyncio.create_task(s.under.day.run(s.under.spawn))
-    s.under.tasks.append(task)  # type: ignore[arg-type]
+    s.under.tasks.append(task)
     await s.under.clock.advance(1.0)
     return task
 
@@ -227,7 +227,7 @@ async def test_the_camera_picture_only_while_watched_at_most_twice_a_second(
     first = await served.client.get(served.url("/api/camera.jpg"))
     assert first.status == 200 and first.content_type == "image/jpeg"
     picture = cv2.imdecode(np.frombuffer(await first.read(), np.uint8), cv2.IMREAD_COLOR)
-    assert picture.shape[1] == console_camera.WIDTH_PX
+    assert picture is not None and picture.shape[1] == console_camera.WIDTH_PX
     fake.now += 0.2
     again = await served.client.get(served.url("/api/camera.jpg"))
     assert await again.read() == await first.read() and served.console.snapshots.encoded == 1
@@ -249,6 +249,7 @@ async def test_the_tracked_face_is_boxed_where_the_tracker_saw_it(served: Served
     assert abs(w - 60) <= 1 and abs(x + w / 2 - 400) <= 1 and abs(y + 0.38 * w - 200) <= 1
     frame = np.zeros((config.height, config.width, 3), np.uint8)
     picture = cv2.imdecode(np.frombuffer(console_camera.encode(frame, box), np.uint8), cv2.IMREAD_COLOR)
+    assert picture is not None
     scale = console_camera.WIDTH_PX / config.width
     edge = picture[round((y + h / 2) * scale), round(x * scale)]
     assert edge[1] > 150 and edge[0] < 120  # the box's left edge is drawn green
