@@ -133,6 +133,7 @@ h2, summary { font-size: 1rem; margin: 0 0 6px; font-weight: 600; }
 table { border-collapse: collapse; width: 100%; }
 th, td { text-align: left; padding: 2px 4px; vertical-align: top; overflow-wrap: anywhere; }
 th { font-weight: 500; color: #555; width: 40%; }
+.joints th { width: 50%; white-space: nowrap; }
 .dot { display: inline-block; width: 12px; height: 12px; border-radius: 50%; margin-right: 6px; }
 .green { background: #2a9d3a; } .amber { background: #e0a100; } .red { background: #d62828; }
 .device { padding: 4px 0; } .fault { font-size: .85rem; color: #8a2a2a; overflow-wrap: anywhere; }

@@ -10,50 +10,25 @@ from __future__ import annotations
 
 import asyncio
 import json
-import os
 import sys
 from collections.abc import AsyncIterator
 from pathlib import Path
-from typing import Any
 
 import pytest
 
 from avantsatie.questionnaire import store
 from avantsatie.questionnaire.items import ITEMS
 from avantsatie.questionnaire.order import item_order
+from tests.chromium import PHONE, TABLET, assert_fits, browser, new_page, skip_without_chromium
 
 from .conftest import full_answers
 
-CHROMIUM = Path("/usr/bin/chromium")
-ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
-TABLET = {"width": 1024, "height": 768}
-PHONE = {"width": 360, "height": 640}
+__all__ = ["browser"]  # the fixture
 
-if not CHROMIUM.exists() and not os.environ.get("CI"):
-    pytest.skip(
-        f"{CHROMIUM} not installed (apt-get install -y chromium; .ci/run installs it in CI)",
-        allow_module_level=True,
-    )
+skip_without_chromium()
 
-from playwright.async_api import Browser, Page, async_playwright  # noqa: E402
+from playwright.async_api import Browser  # noqa: E402
 
-# What sticks out of the viewport sideways: the page's scroll width and up to five offending elements.
-OVERFLOW_JS = """() => {
-  const width = document.documentElement.clientWidth;
-  const over = [...document.querySelectorAll('body *')].filter(e => {
-    const r = e.getBoundingClientRect();
-    return r.width > 0 && (r.right > width + 0.5 || r.left < -0.5);
-  }).map(e => e.tagName + (e.id ? '#' + e.id : '') + '.' + e.className).slice(0, 5);
-  return {scroll: document.documentElement.scrollWidth, width, over};
-}"""
 # The smallest option box on the page, in CSS pixels.
 SMALLEST_OPTION_JS = """() => {
   const boxes = [...document.querySelectorAll('label.opt span')].map(e => e.getBoundingClientRect());
@@ -90,38 +65,15 @@ async def url(session_dir: Path) -> AsyncIterator[str]:
         await proc.wait()
 
 
-@pytest.fixture
-async def browser() -> AsyncIterator[Browser]:
-    async with async_playwright() as pw:
-        chromium = await pw.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
-        try:
-            yield chromium
-        finally:
-            await chromium.close()
-
-
-async def _page(browser: Browser, viewport: dict[str, int], requests: list[str]) -> Page:
-    context = await browser.new_context(viewport=viewport, has_touch=True)
-    page = await context.new_page()
-    page.on("request", lambda request: requests.append(request.url))
-    return page
-
-
-async def _assert_fits(page: Page, shot: Path) -> None:
-    await page.screenshot(path=str(shot), full_page=True)
-    fit: dict[str, Any] = await page.evaluate(OVERFLOW_JS)
-    assert fit["scroll"] <= fit["width"] and not fit["over"], (shot.name, fit)
-
-
 async def test_answer_everything_in_the_browser(
     url: str, browser: Browser, session_dir: Path, tmp_path: Path
 ) -> None:
     origin = url.split("/?", 1)[0]
     requests: list[str] = []
-    page = await _page(browser, TABLET, requests)
+    page = await new_page(browser, TABLET, requests)
     response = await page.goto(url)
     assert response is not None and response.status == 200
-    await _assert_fits(page, tmp_path / "tablet-form.png")
+    await assert_fits(page, tmp_path / "tablet-form.png")
     assert await page.locator("fieldset.q").count() == len(ITEMS)
     shown = await page.locator("fieldset.q").evaluate_all("fs => fs.map(f => f.id.slice(2))")
     assert shown == list(item_order("P07"))
@@ -167,9 +119,9 @@ async def test_phone_fits_and_an_incomplete_form_is_refused(
     url: str, browser: Browser, session_dir: Path, tmp_path: Path
 ) -> None:
     requests: list[str] = []
-    page = await _page(browser, PHONE, requests)
+    page = await new_page(browser, PHONE, requests)
     await page.goto(url)
-    await _assert_fits(page, tmp_path / "phone-form.png")
+    await assert_fits(page, tmp_path / "phone-form.png")
     width, height = await page.evaluate(SMALLEST_OPTION_JS)
     assert width >= 24 and height >= 44, (width, height)  # WCAG 2.5.8 target size; a finger's height
 
@@ -187,4 +139,4 @@ async def test_phone_fits_and_an_incomplete_form_is_refused(
     assert not store.is_submitted(session_dir)
     assert await page.locator(f'input[name="TP1"][value="{answers["TP1"]}"]').is_checked()  # answers kept
     assert await page.locator("fieldset.missing").count() == len(skipped)
-    await _assert_fits(page, tmp_path / "phone-refused.png")
+    await assert_fits(page, tmp_path / "phone-refused.png")
