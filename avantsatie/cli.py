@@ -283,11 +283,12 @@ def _console_address(text: str) -> tuple[str | None, int]:
 def _bind_console(
     args: argparse.Namespace, config: Config
 ) -> tuple[tuple[str, int] | None, socket.socket | None]:
-    """Where the console listens and its socket (None, None: no console); OSError when it cannot listen."""
-    from avantsatie.web import bind
-
+    """Where the console listens and its socket (None, None: no console); OSError when it cannot listen,
+    ImportError without aiohttp (the `console` extra)."""
     if args.console is None and not config.console.enabled:
         return None, None
+    from avantsatie.web import bind
+
     host, port = args.console if args.console is not None else (None, config.console.port)
     address = (host or config.console.host, port)
     return address, bind(*address)
@@ -407,6 +408,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     except OSError as err:
         where = "--console" if args.console is not None else f"[console] in {config.source}"
         print(f"{where}: cannot listen on {_host_port(args, config)}: {err.strerror or err}", file=sys.stderr)
+        return EXIT_CONFIG
+    except ImportError as err:
+        print(
+            f"the operator console needs aiohttp: pip install 'avantsatie[console]' ({err})", file=sys.stderr
+        )
         return EXIT_CONFIG
     if args.headless:
         os.environ["SDL_VIDEODRIVER"] = "dummy"
