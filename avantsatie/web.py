@@ -49,14 +49,17 @@ def token_required(token: Callable[[web.Request], str], forbidden: Handler) -> M
 
 
 def same_origin(request: web.Request) -> bool:
-    """A state-changing request came from a page of this server: its Origin (or, without one, its
-    Referer) names the host it was sent to. A browser always sends Origin with a cross-site POST."""
-    source = request.headers.get("Origin") or request.headers.get("Referer")
-    if source is None:
+    """A state-changing request did not come from another site's page: a browser names the page's
+    origin (`Origin`, and `Sec-Fetch-Site`) on every POST, and it must be this server's. A request with
+    neither comes from no browser (a script that holds the token), where no other site can be behind it."""
+    fetch_site = request.headers.get("Sec-Fetch-Site")
+    if fetch_site is not None and fetch_site not in ("same-origin", "none"):
         return False
-    scheme, _, rest = source.partition("://")
-    host = rest.split("/", 1)[0]
-    return scheme in ("http", "https") and host == request.host
+    origin = request.headers.get("Origin")
+    if origin is None:
+        return True
+    scheme, _, rest = origin.partition("://")
+    return scheme in ("http", "https") and rest.rstrip("/") == request.host
 
 
 def reachable_address(host: str) -> str:

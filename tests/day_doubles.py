@@ -16,6 +16,7 @@ from avantsatie.game.session import read_events
 from avantsatie.latest import Latest
 from avantsatie.messages import RobotIntent, ScreenKind, ScreenState
 from avantsatie.operator import Operator
+from avantsatie.study.plan import StudyPlan
 
 
 class RobotDouble:
@@ -58,7 +59,14 @@ class RobotDouble:
 class DayUnderTest:
     """A Day and its Operator on a ManualClock, writing under `root`; the stops it asked for."""
 
-    def __init__(self, root: Path, robot: RobotDouble, sessions: int, config: Config | None = None) -> None:
+    def __init__(
+        self,
+        root: Path,
+        robot: RobotDouble,
+        sessions: int,
+        config: Config | None = None,
+        plan: StudyPlan | None = None,
+    ) -> None:
         loaded, pieces = load_all(None)
         config = config or loaded
         self.clock = ManualClock()
@@ -75,6 +83,7 @@ class DayUnderTest:
             robot,
             play_note=lambda note, duration_s: None,
             stop=lambda code, reason: self.stops.append((code, reason)),
+            plan=plan,
         )
         self.robot = robot
         self.operator = Operator(self.day, robot)

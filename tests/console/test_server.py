@@ -14,13 +14,16 @@ import numpy as np
 import pytest
 from aiohttp.test_utils import TestClient, TestServer
 
+from avantsatie.config import Condition
 from avantsatie.console import camera as console_camera
 from avantsatie.console.camera import CameraTap, Snapshots
-from avantsatie.console.server import Console, build_app
+from avantsatie.console.server import Console, build_app, console_url
 from avantsatie.console.status import FaultBook, Sources, StatusReport
 from avantsatie.devices.camera.model import CameraModel
 from avantsatie.game.session import read_events
 from avantsatie.messages import DeviceStatus, FaceTarget
+from avantsatie.study.plan import StudyPlan
+from avantsatie.web import bind
 from tests.day_doubles import DayUnderTest, RobotDouble
 
 
@@ -197,12 +200,72 @@ async def test_actions_answer_what_they_did_or_why_not(served: Served) -> None:
 
 async def test_an_action_from_another_origin_is_refused(served: Served) -> None:
     await playing(served)
-    for headers in ({}, {"Origin": "http://evil.example"}, {"Origin": "null"}):
+    refused = (
+        {"Origin": "http://evil.example"},
+        {"Origin": "null"},
+        {"Origin": f"http://{served.client.host}:{(served.client.port or 0) + 1}"},
+        {"Sec-Fetch-Site": "cross-site"},
+        {**served.origin, "Sec-Fetch-Site": "same-site"},
+    )
+    for headers in refused:
         code, body = await served.act("pause", headers=headers)
         assert code == 403 and "same origin" in body["error"], headers
     assert (await served.client.get(served.url("/api/action"))).status == 405  # actions only by POST
     current = served.under.day.current
     assert current is not None and not current.clock.paused
+    # No browser at all (a lab's script with the token): no other site can be behind it.
+    assert (await served.act("pause", headers={}))[0] == 200
+
+
+async def test_stalled_clients_do_not_hold_up_the_others(served: Served) -> None:
+    stalled = []
+    for _ in range(20):  # half a request each, never finished, never read
+        _, writer = await asyncio.open_connection(served.client.host, served.client.port)
+        writer.write(b"GET /api/status?token=" + served.console.token.encode() + b" HTTP/1.1\r\nHost: x\r\n")
+        stalled.append(writer)
+    try:
+        status = await asyncio.wait_for(served.status(), 10)
+        assert status["today"]["sessions"] == 0
+    finally:
+        for writer in stalled:
+            writer.close()
+
+
+async def test_the_link_for_every_interface_carries_a_reachable_address(served: Served) -> None:
+    sock = bind("0.0.0.0", 0)
+    try:
+        url = console_url(sock, "0.0.0.0", served.console)
+    finally:
+        sock.close()
+    host = url.removeprefix("http://").split(":", 1)[0]
+    assert host and host != "0.0.0.0" and url.endswith(f"/?token={served.console.token}")
+    local = bind("127.0.0.1", 0)
+    try:
+        port = local.getsockname()[1]
+        assert console_url(local, "127.0.0.1", served.console).startswith(f"http://127.0.0.1:{port}/?token=")
+    finally:
+        local.close()
+
+
+async def test_the_status_counts_the_study_plan(tmp_path: Path) -> None:
+    plan = StudyPlan.create(tmp_path / "study", 3, list(Condition), seed=1)
+    under = DayUnderTest(tmp_path / "sessions", RobotDouble(), sessions=0, plan=plan)
+    under.day.open_session(0)  # takes the first row
+    sources = Sources(
+        config=under.config,
+        day=under.day,
+        operator=under.operator,
+        device_status=DeviceStatus,
+        screen=under.screen.get,
+        bus=lambda: None,
+        controller=lambda: None,
+        camera=CameraTap(),
+        faults=FaultBook(),
+        sessions_folder=tmp_path,
+    )
+    study = (await StatusReport(sources).status())["study"]
+    plan.close()
+    assert {k: study[k] for k in ("done", "running", "left")} == {"done": 0, "running": 1, "left": 2}
 
 
 class FakeTime:
