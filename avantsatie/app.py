@@ -1,12 +1,12 @@
-"""The installation program: builds every device from the config once, then plays session after session.
+"""The installation program, its composition root: builds every device from the config once, the day
+(day.py: session after session) and the operator (operator.py: the F-keys' and the console's actions),
+wires them together and runs them as one task group.
 
-Start-up in order: config check → devices (real or simulated per config) → robot to rest → the
-first session's start screen. Each session is its own folder, participant and Game on its own
-clock (game seconds since the session began); the devices, the robot and the window stay up
-between sessions, and the robot is re-checked (every servo pinged) before the next one. While the
-start screen waits for a player the robot breathes, tracks whoever is there and glances around
-(game/idle.py). A session ends at the closing screen, when the player leaves (`game.abandon_after_s`
-without a note), or on the operator's word; then the next one starts, until `sessions` are played.
+Start-up in order: config check (and the console's port, in cli.py) → devices (real or simulated per
+config) → robot to rest → the first session's start screen. The devices, the robot and the window stay
+up between sessions; the day re-checks the robot before each next one. While the start screen waits
+for a player the robot breathes, tracks whoever is there and glances around (game/idle.py).
+`[console]` or `run --console` serves the operator console (console/) from this process.
 
 Shutdown in reverse on the last session's end, a window close, SIGINT or SIGTERM (a second signal
 forces exit): stop the game and the player, park the robot through its filter, torque off, close

@@ -42,6 +42,7 @@ ENV = {
 @dataclass
 class Trial:
     clients: int
+    cpu_s: float  # the program's CPU time over the window (all its threads)
     ticks: int
     missed: int
     jitter_p99_ms: float
@@ -83,6 +84,12 @@ def controller(base: str, token: str) -> dict[str, int]:
         return counters
 
 
+def cpu_s(pid: int) -> float:
+    """A process's CPU time so far (user + system, every thread), from /proc."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def trial(folder: Path, seconds: float, clients: int) -> Trial:
     proc = subprocess.Popen(
         [
@@ -106,7 +113,7 @@ def trial(folder: Path, seconds: float, clients: int) -> Trial:
     base, _, query = url.partition("/?")
     token = query.removeprefix("token=")
     time.sleep(WARMUP_S)  # start-up (the robot to rest, the detector loaded) is not what is measured
-    before = controller(base, token)
+    before, cpu_before = controller(base, token), cpu_s(proc.pid)
     stop = threading.Event()
     watchers = [Watcher(base, token, stop) for _ in range(clients)]
     for w in watchers:
@@ -115,7 +122,7 @@ def trial(folder: Path, seconds: float, clients: int) -> Trial:
     stop.set()
     for w in watchers:
         w.join()
-    after = controller(base, token)
+    after, cpu_after = controller(base, token), cpu_s(proc.pid)
     proc.send_signal(signal.SIGTERM)
     proc.wait(timeout=120)
     (events,) = folder.glob("*/events.jsonl")
@@ -126,6 +133,7 @@ def trial(folder: Path, seconds: float, clients: int) -> Trial:
     )
     return Trial(
         clients,
+        cpu_after - cpu_before,
         after["ticks"] - before["ticks"],
         after["missed_ticks"] - before["missed_ticks"],
         stats["jitter_p99_ms"],
@@ -150,7 +158,8 @@ def main() -> None:
                 t = trial(folder, args.seconds, clients)
                 results[clients].append(t)
                 print(
-                    f"  trial {repeat + 1} with {clients} client(s): {t.ticks} ticks, {t.missed} missed,"
+                    f"  trial {repeat + 1} with {clients} client(s): {t.cpu_s:.1f} s CPU, {t.ticks} ticks,"
+                    f" {t.missed} missed,"
                     f" p99 {t.jitter_p99_ms:.2f} ms, {t.requests} requests ({t.failed_requests} failed)",
                     file=sys.stderr,
                     flush=True,
@@ -161,19 +170,41 @@ def main() -> None:
         f" (cores: {os.cpu_count()})\n"
     )
     print("| console clients watching | ticks | missed ticks | missed % | jitter p99 ms | p99 vs none |"
-          " requests / s | pictures / s | failed requests |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|")
+          " program CPU s/s | CPU vs none | requests / s | pictures / s | failed requests |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    base_cpu = statistics.median(t.cpu_s for t in results[0])
     for clients, trials in results.items():
         ticks = statistics.median(t.ticks for t in trials)
         missed = statistics.median(t.missed for t in trials)
         p99 = statistics.median(t.jitter_p99_ms for t in trials)
+        cpu = statistics.median(t.cpu_s for t in trials)
         rate = statistics.median(t.requests for t in trials) / args.seconds
         pictures = statistics.median(t.pictures for t in trials) / args.seconds
+        missed_pct = 100 * missed / max(ticks + missed, 1)
         print(
-            f"| {clients or 'none'} | {ticks:.0f} | {missed:.0f} | {100 * missed / max(ticks, 1):.2f} |"
-            f" {p99:.2f} | {p99 / base_p99:.2f}× | {rate:.1f} | {pictures:.1f} |"
-            f" {sum(t.failed_requests for t in trials)} |"
+            f"| {clients or 'none'} | {ticks:.0f} | {missed:.0f} | {missed_pct:.1f} |"
+            f" {p99:.2f} | {p99 / base_p99:.2f}× | {cpu / args.seconds:.3f} | {cpu / base_cpu:.3f}× |"
+            f" {rate:.1f} | {pictures:.1f} | {sum(t.failed_requests for t in trials)} |"
         )
+    print(f"\nload average at the end: {', '.join(f'{x:.1f}' for x in os.getloadavg())}")
+    print(f"one picture (640×480 → 320 px JPEG, the face boxed): {encode_ms():.2f} ms of a worker thread")
+
+
+def encode_ms(repeats: int = 50) -> float:
+    """The median time to make one camera picture from a smooth 640×480 frame (a photograph, not noise)."""
+    import cv2
+    import numpy as np
+
+    from avantsatie.console.camera import encode
+
+    noise = np.random.default_rng(1).integers(0, 255, (480, 640, 3), dtype=np.uint8)
+    frame = np.asarray(cv2.GaussianBlur(noise, (15, 15), 5), dtype=np.uint8)
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        encode(frame, (300, 200, 60, 60))
+        times.append(time.perf_counter() - start)
+    return statistics.median(times) * 1e3
 
 
 if __name__ == "__main__":

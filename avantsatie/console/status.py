@@ -184,12 +184,12 @@ class StatusReport:
         controller = self.s.controller()
         if controller is None:
             return None
-        stats = controller.stats.summary()
+        stats = controller.stats  # only what is shown (the full summary sorts every window)
         return {
             "rate_hz": self.s.config.robot.control_rate_hz,
-            "ticks": stats["ticks"],
-            "missed_ticks": stats["missed_ticks"],
-            "jitter_p99_ms": stats["jitter_p99_ms"],
+            "ticks": stats.ticks,
+            "missed_ticks": stats.missed,
+            "jitter_p99_ms": round(stats.lateness_s.percentile_ms(99), 3),
         }
 
     # ---- from files, in a worker thread ----------------------------------------------------------
