@@ -188,6 +188,42 @@ def main() -> None:
         )
     print(f"\nload average at the end: {', '.join(f'{x:.1f}' for x in os.getloadavg())}")
     print(f"one picture (640×480 → 320 px JPEG, the face boxed): {encode_ms():.2f} ms of a worker thread")
+    print(f"one status document (built and serialised, on the loop): {status_us():.0f} µs")
+
+
+def status_us(repeats: int = 2000) -> float:
+    """The loop-side time to build and serialise /api/status, on a day in a session (no devices: the
+    day and the operator of tests/day_doubles.py, a servo driver's absence read as `missing`)."""
+    from avantsatie.console.camera import CameraTap
+    from avantsatie.console.status import FaultBook, Sources, StatusReport
+    from avantsatie.messages import DeviceStatus
+
+    sys.path.insert(0, str(REPO))
+    from tests.day_doubles import DayUnderTest, RobotDouble
+
+    with tempfile.TemporaryDirectory() as tmp:
+        under = DayUnderTest(Path(tmp), RobotDouble(), sessions=1)
+        session = under.day.open_session(0)
+        report = StatusReport(
+            Sources(
+                config=under.config,
+                day=under.day,
+                operator=under.operator,
+                device_status=DeviceStatus,
+                screen=under.screen.get,
+                bus=lambda: None,
+                controller=lambda: None,
+                camera=CameraTap(),
+                faults=FaultBook(),
+                sessions_folder=Path(tmp),
+            )
+        )
+        start = time.perf_counter()
+        for _ in range(repeats):
+            json.dumps(report.now())
+        elapsed = time.perf_counter() - start
+        session.log.close()
+    return elapsed / repeats * 1e6
 
 
 def encode_ms(repeats: int = 50) -> float:
