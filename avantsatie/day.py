@@ -282,6 +282,10 @@ class Day:
             if limit and index + 1 >= limit:
                 self.stop(current.end.code, current.end.reason)
                 return
+            if self.plan is not None and not self.plan.has_unused():
+                print(f"avantsatie: {self.plan.path}: every participant has been handed out", flush=True)
+                self.stop(current.end.code, current.end.reason)  # the last one: parked, then closed
+                return
             self._stop_visitor()
             self.close_session(current, current.end)
             index += 1

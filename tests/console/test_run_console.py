@@ -137,12 +137,11 @@ def test_the_console_watches_and_steers_a_session(tmp_path: Path, write_config: 
 
 @pytest.mark.slow
 def test_the_console_from_the_config_on_the_adelino_board(tmp_path: Path, write_config: WriteConfig) -> None:
+    console_on = {
+        'enabled = false\nhost = "127.0.0.1"\nport = 8766': 'enabled = true\nhost = "127.0.0.1"\nport = 0'
+    }
     config = write_config(
-        FAST_GAME,
-        scores=SHORT_SCORES,
-        name="adelino.toml",
-        base=ADELINO_CONFIG,
-        append="\n[console]\nenabled = true\nport = 0\n",
+        {**FAST_GAME, **console_on}, scores=SHORT_SCORES, name="adelino.toml", base=ADELINO_CONFIG
     )
     root = tmp_path / "sessions"
     with running([*RUN, "--config", str(config), "--session-dir", str(root)]) as run:
