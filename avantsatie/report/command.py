@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import os
+import re
+import shutil
 import sys
 import tempfile
 from collections.abc import Collection, Mapping, Sequence
@@ -15,6 +17,8 @@ from pathlib import Path
 from avantsatie.errors import EXIT_CONFIG
 from avantsatie.report.inputs import InputError, ItemLike, load_study
 from avantsatie.report.measures import ScaleLike, measure_table
+
+FORMATS = ("pdf", "svg")  # the vector formats of `--format` (matplotlib writes both)
 
 DESCRIPTION = """\
 The paper's analysis of a study, from its session folders.
@@ -34,8 +38,14 @@ Writes to OUT:
   posthoc.csv      Kruskal–Wallis and Dunn (Holm) over erik, ebps, control (unless --no-posthoc)
   report.html      one self-contained page: the comparison table, bar charts with 95 % CIs, the
                    polarity table, the per-level table, the sessions counted and excluded
+  figure_a_scales.pdf …  with --format pdf|svg: each figure of the page as a vector file, for a paper
+                   (a, b, c: the figures shown, in order)
+
+OUT is written whole, or not at all: a new or empty OUT is filled; an OUT that holds an earlier
+report is refused unless --force, which replaces it whole (no file of the earlier run is left);
+an OUT that holds anything else is always refused.
 Bad input: one line per problem, `FILE: location: problem (expected …)`, exit 2, nothing written.
-Example: python -m avantsatie report sessions/ --out report/
+Example: .venv/bin/avantsatie report sessions/ --out report/ --format pdf
 """
 
 
@@ -68,13 +78,24 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--no-posthoc", action="store_true", help="leave out the Kruskal–Wallis + Dunn post-hoc column"
     )
+    parser.add_argument(
+        "--format",
+        choices=FORMATS,
+        default=None,
+        help="also write each figure as a vector file (pdf or svg) beside report.html",
+    )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="replace the earlier report in OUT whole (without it, an OUT holding a report is refused)",
+    )
 
 
 @dataclass(frozen=True, slots=True)
 class Report:
     """Every output file's contents, and how many sessions were counted and excluded."""
 
-    files: Mapping[str, str]
+    files: Mapping[str, str | bytes]
     counted: int
     excluded: int
 
@@ -98,15 +119,18 @@ def build_report(
     questionnaires: Path | None = None,
     reverse: Collection[str] = (),
     with_posthoc: bool = True,
+    figure_format: str | None = None,
 ) -> Report:
     """Every output, computed in memory; InputError before anything is computed on bad input."""
     study = load_study(dirs, cat.items, questionnaires)
     # scipy and matplotlib only once the input is known to be good: bad input answers at once.
-    from avantsatie.report import page, tables
+    import matplotlib.pyplot as plt
+
+    from avantsatie.report import figures, page, tables
     from avantsatie.report.stats import analyse
 
     analysis = analyse(measure_table(study.sessions, cat.scales, cat.items, reverse), with_posthoc)
-    files = {
+    files: dict[str, str | bytes] = {
         "measures.csv": tables.measures_csv(study.sessions),
         "normality.csv": tables.normality_csv(analysis),
         "comparisons.csv": tables.comparisons_csv(analysis),
@@ -115,22 +139,82 @@ def build_report(
     }
     if with_posthoc:
         files["posthoc.csv"] = tables.posthoc_csv(analysis)
+    rendered = []
+    for spec in page.figure_specs(analysis.table):
+        fig = figures.bar_figure(analysis.table, spec.panels, spec.heading, spec.midline)
+        try:
+            rendered.append(page.RenderedFigure(spec, *figures.png_base64(fig)))
+            if figure_format is not None:
+                files[figure_file(spec.letter, spec.name, figure_format)] = figures.vector(fig, figure_format)
+        finally:
+            plt.close(fig)
     files["report.html"] = page.render_page(
-        study, analysis, cat.items, reverse, [str(d) for d in dirs], with_posthoc
+        study, analysis, cat.items, reverse, [str(d) for d in dirs], with_posthoc, rendered
     )
     return Report(files, len(study.counted), len(study.excluded))
 
 
-def write_outputs(out: Path, files: Mapping[str, str]) -> None:
-    """Each file written to a temporary name in OUT and renamed into place, so a reader never sees a
-    half-written table."""
-    out.mkdir(parents=True, exist_ok=True)
-    for name, text in files.items():
-        fd, tmp = tempfile.mkstemp(dir=out, prefix=f".{name}.", suffix=".tmp")
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, out / name)
+REPORT_FILES = frozenset(
+    (
+        "measures.csv",
+        "normality.csv",
+        "comparisons.csv",
+        "polarity.csv",
+        "classes.csv",
+        "posthoc.csv",
+        "report.html",
+    )
+)
+FIGURE_FILE = re.compile(r"figure_[a-z]_[a-z]+\.(pdf|svg)")
+
+
+def figure_file(letter: str, name: str, fmt: str) -> str:
+    return f"figure_{letter}_{name}.{fmt}"
+
+
+def is_report_file(name: str) -> bool:
+    """A file some run of `report` writes (whatever its options)."""
+    return name in REPORT_FILES or FIGURE_FILE.fullmatch(name) is not None
+
+
+def out_problem(out: Path, force: bool) -> str | None:
+    """Why OUT cannot take the report, or None: it is new, empty, or (with --force) an earlier report."""
+    if not out.exists():
+        return None
+    if not out.is_dir():
+        return f"{out}: not a folder (expected a folder to write the report to)"
+    names = sorted(p.name for p in out.iterdir())
+    foreign = [n for n in names if not is_report_file(n)]
+    if foreign:
+        listed = ", ".join(foreign[:3]) + (", …" if len(foreign) > 3 else "")
+        return f"{out}: holds {listed}, not a report (expected a new or empty folder, or an earlier report)"
+    if names and not force:
+        return f"{out}: holds an earlier report (expected --force to replace it whole, or another OUT)"
+    return None
+
+
+def write_outputs(out: Path, files: Mapping[str, str | bytes]) -> None:
+    """The report written whole into a fresh folder beside OUT, then swapped in for OUT (the earlier
+    report, if any, removed after): a reader never sees a half-written table, and no file of an earlier
+    run is left beside the new ones."""
+    out = out.absolute()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fresh = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.new."))
+    try:
+        for name, content in files.items():
+            data = content.encode("utf-8") if isinstance(content, str) else content
+            (fresh / name).write_bytes(data)
+        os.chmod(fresh, 0o777 & ~_umask())
+        if out.exists():
+            old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.old."))
+            os.replace(out, old / out.name)
+            os.replace(fresh, out)
+            shutil.rmtree(old)
+        else:
+            os.replace(fresh, out)
+    finally:
+        if fresh.exists():
+            shutil.rmtree(fresh)
 
 
 def _umask() -> int:
@@ -168,14 +252,15 @@ def cmd_report(args: argparse.Namespace) -> int:
         return EXIT_CONFIG
     cat = catalogue()
     reverse, problems = _reverse_ids(args.reverse, cat)
-    if args.out.exists() and not args.out.is_dir():
-        problems.append(f"{args.out}: not a folder (expected a folder to write the report to)")
+    problem = out_problem(args.out, args.force)
+    if problem is not None:
+        problems.append(problem)
     if args.questionnaires is not None and not args.questionnaires.is_file():
         problems.append(f"{args.questionnaires}: missing (expected a CSV of questionnaire answers)")
     try:
         if problems:
             raise InputError(problems)
-        report = build_report(args.dirs, cat, args.questionnaires, reverse, not args.no_posthoc)
+        report = build_report(args.dirs, cat, args.questionnaires, reverse, not args.no_posthoc, args.format)
     except InputError as err:
         for line in err.problems:
             print(line, file=sys.stderr)

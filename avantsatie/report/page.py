@@ -1,4 +1,5 @@
-"""report.html: one self-contained page (inline CSS, figures as base64 PNG, no external resource)."""
+"""report.html: one self-contained page (inline CSS, figures as base64 PNG, no external resource), and
+the figures it shows, lettered in the order shown."""
 
 from __future__ import annotations
 
@@ -6,26 +7,37 @@ import datetime as dt
 import math
 import statistics
 from collections.abc import Collection, Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from html import escape
 
 from avantsatie.config import Condition
-from avantsatie.report.figures import LABELS, bar_chart
+from avantsatie.game.measures import LevelMeasures
+from avantsatie.report.figures import LABELS, Panel, objective_panels, subjective_panels
 from avantsatie.report.inputs import ItemLike, StudyData
 from avantsatie.report.measures import (
     OBJECTIVE,
     OBJECTIVE_MEASURES,
     SUBJECTIVE,
     SUBJECTIVE_SUB,
-    Measure,
     MeasureTable,
 )
-from avantsatie.report.stats import ALPHA, COMPARISONS, GROUPS, Analysis, groups_of, mean_ci95
+from avantsatie.report.stats import (
+    ALPHA,
+    COMPARISONS,
+    GROUPS,
+    MIN_N,
+    NOT_TESTED,
+    Analysis,
+    Comparison,
+    groups_of,
+    mean_ci95,
+)
 
 CSS = """
 body{font-family:system-ui,sans-serif;margin:1.5em auto;max-width:72em;padding:0 1em;color:#222}
 table{border-collapse:collapse;margin:0.5em 0 1.5em}th,td{border:1px solid #bbb;padding:0.25em 0.5em}
 th{background:#eee}td.num{text-align:right}td.sig{background:#80ff94}caption{text-align:left;
-font-size:0.9em;color:#555;caption-side:bottom;padding-top:0.3em}img{max-width:100%}
+font-size:0.9em;color:#555;caption-side:bottom;padding-top:0.3em}img{max-width:100%;height:auto}
 .small{font-size:0.85em;color:#555}.wide{overflow-x:auto}
 """
 
@@ -62,24 +74,30 @@ def comparison_table(analysis: Analysis, with_posthoc: bool) -> str:
     for kind in KIND_ORDER:
         for m in (m for m in analysis.table.measures if m.kind == kind):
             cells = [f"<td>{KIND_LABEL[kind]}</td><td><b>{escape(m.label)}</b></td>"]
-            for name, _, _ in COMPARISONS:
+            for name, a, b in COMPARISONS:
                 c = analysis.comparison(m.id, name)
-                symbol = "t" if c.test == "student-t" else "U"
-                text = (
-                    "no test" if c.test == "none" else f"{c.test}, {symbol}={c.statistic:.3g}, {p_text(c.p)}"
-                )
                 css = ' class="sig"' if c.significant else ""
-                cells.append(f"<td{css}>({escape(text)})</td>")
-            cells.append(f"<td>{escape(analysis.classes[m.id])}</td>")
+                cells.append(f"<td{css}>{escape(_comparison_text(analysis, c, a, b))}</td>")
+            cls = analysis.classes[m.id]
+            cells.append(f"<td>{escape(cls) if cls != NOT_TESTED else '—'}</td>")
             if with_posthoc:
                 cells.append(f"<td class='small'>{_posthoc_cell(analysis, m.id)}</td>")
             rows.append(f"<tr>{''.join(cells)}</tr>")
     caption = (
         "Green with an asterisk: significantly different (p &lt; 0.05). Each cell names the test the"
         " paper's rule chose: Student's t when Shapiro–Wilk finds both groups normal (p &gt; 0.05), else"
-        " Mann–Whitney U, two-sided. Enhanced pools every ERIK and EBPS participant."
+        " Mann–Whitney U, two-sided. Enhanced pools every ERIK and EBPS participant. “n too small”: a"
+        f" group has fewer than {MIN_N} values; a measure with no comparison tested has no class (—)."
     )
     return _table(header, rows, caption)
+
+
+def _comparison_text(analysis: Analysis, c: Comparison, a: str, b: str) -> str:
+    if c.tested:
+        symbol = "t" if c.test == "student-t" else "U"
+        return f"({c.test}, {symbol}={c.statistic:.3g}, {p_text(c.p)})"
+    groups = groups_of(analysis.table.values[c.measure])
+    return "n too small" if min(len(groups[a]), len(groups[b])) < MIN_N else "not tested"
 
 
 def _posthoc_cell(analysis: Analysis, measure: str) -> str:
@@ -96,10 +114,11 @@ def polarity_table(analysis: Analysis) -> str:
     by_measure: dict[str, list[str]] = {}
     for p in analysis.polarities:
         if p.test == "none":
-            text = f"{p.mean:.2f} (n={p.n}, no test)" if p.n else "—"
+            mean = f"{p.mean:.2f} " if math.isfinite(p.mean) else ""
+            text = f"{mean}{p.polarity} (n={p.n})"
         else:
             text = f"{p.mean:.2f} {p.polarity} ({p.test}, {p_text(p.p)}, n={p.n})"
-        css = ' class="sig"' if p.polarity != "neutral" else ""
+        css = ' class="sig"' if p.polarity in ("positive", "negative") else ""
         by_measure.setdefault(p.measure, []).append(f"<td{css}>{escape(text)}</td>")
     for m in analysis.table.measures:
         if m.id in by_measure:
@@ -110,7 +129,8 @@ def polarity_table(analysis: Analysis) -> str:
     caption = (
         "Each group's mean against the scale's midpoint (k + 1) / 2: one-sample t when Shapiro–Wilk"
         " finds the group normal, else the one-sample Wilcoxon signed-rank test (zero_method pratt)."
-        " Significantly above: positive; below: negative; otherwise neutral."
+        " Significantly above: positive; below: negative; otherwise neutral. A group of fewer than"
+        f" {MIN_N} is “n too small”: it is not tested."
     )
     return _table(header, rows, caption)
 
@@ -135,10 +155,10 @@ def mean_sd(values: Sequence[float]) -> str:
 
 def per_level_table(study: StudyData) -> str:
     """Mean ± SD of each objective measure per condition and level, over the counted sessions."""
-    cells: dict[tuple[Condition, int], list] = {}
+    cells: dict[tuple[Condition, int], list[LevelMeasures]] = {}
     for s in study.counted:
-        for level in s.levels:
-            cells.setdefault((s.condition, level.level), []).append(level)
+        for played in s.levels:
+            cells.setdefault((s.condition, played.level), []).append(played)
     rows = []
     for condition in Condition:
         for level in sorted(lv for c, lv in cells if c is condition):
@@ -204,12 +224,67 @@ def keying_section(items: Mapping[str, ItemLike], extra_reverse: Collection[str]
     )
 
 
-def _figure(table: MeasureTable, panels: Sequence[Sequence[Measure]], title: str, midline: bool) -> str:
-    panels = [p for p in panels if p]
-    if not panels:
-        return ""
-    png = bar_chart(table, panels, title, midline)
-    return f'<figure><img alt="{escape(title)}" src="data:image/png;base64,{png}"></figure>'
+@dataclass(frozen=True, slots=True)
+class FigureSpec:
+    """One figure of the page: its letter (in the order shown), file stem, caption and panels."""
+
+    letter: str
+    name: str
+    title: str
+    panels: tuple[Panel, ...]
+    midline: bool
+
+    @property
+    def heading(self) -> str:
+        return f"{self.letter}) {self.title}"
+
+
+def figure_specs(table: MeasureTable) -> list[FigureSpec]:
+    """The figures there is something to show for, lettered a, b, c … in that order."""
+    measures = table.measures
+    candidates = [
+        (
+            "scales",
+            "Subjective measures: scales",
+            subjective_panels([m for m in measures if m.kind == SUBJECTIVE]),
+            True,
+        ),
+        (
+            "subdimensions",
+            "Subjective measures: sub-dimensions",
+            subjective_panels([m for m in measures if m.kind == SUBJECTIVE_SUB]),
+            True,
+        ),
+        (
+            "objective",
+            "Objective measures per session (summed over levels)",
+            objective_panels(measures),
+            False,
+        ),
+    ]
+    shown = [(name, title, panels, mid) for name, title, panels, mid in candidates if panels]
+    return [
+        FigureSpec(chr(ord("a") + i), name, title, tuple(panels), mid)
+        for i, (name, title, panels, mid) in enumerate(shown)
+    ]
+
+
+@dataclass(frozen=True, slots=True)
+class RenderedFigure:
+    """A figure as the page embeds it: base64 PNG and the CSS size to show it at."""
+
+    spec: FigureSpec
+    png_base64: str
+    width_px: int
+    height_px: int
+
+
+def _figure(figure: RenderedFigure) -> str:
+    title = escape(figure.spec.heading)
+    return (
+        f'<figure><img alt="{title}" width="{figure.width_px}" height="{figure.height_px}"'
+        f' src="data:image/png;base64,{figure.png_base64}"></figure>'
+    )
 
 
 def render_page(
@@ -219,11 +294,11 @@ def render_page(
     extra_reverse: Collection[str],
     sources: Sequence[str],
     with_posthoc: bool,
+    figures: Sequence[RenderedFigure],
 ) -> str:
     measures = analysis.table.measures
     scales = [m for m in measures if m.kind == SUBJECTIVE]
     subs = [m for m in measures if m.kind == SUBJECTIVE_SUB]
-    objective = [m for m in measures if m.kind == OBJECTIVE]
     when = dt.datetime.now().astimezone().isoformat(timespec="seconds")
     body = [
         "<h1>AvantSatie study report</h1>",
@@ -233,14 +308,7 @@ def render_page(
         "<h2>Comparisons</h2>",
         comparison_table(analysis, with_posthoc),
         "<h2>Means with 95 % confidence intervals</h2>",
-        _figure(analysis.table, [scales], "a) Subjective measures: scales (dashed: midpoint)", True),
-        _figure(analysis.table, [subs], "b) Subjective measures: sub-dimensions (dashed: midpoint)", True),
-        _figure(
-            analysis.table,
-            [[m for m in objective if m.id == "time_s"], [m for m in objective if m.id != "time_s"]],
-            "c) Objective measures per session (summed over levels)",
-            False,
-        ),
+        *(_figure(f) for f in figures),
         means_table(analysis),
     ]
     if scales or subs:

@@ -1,4 +1,5 @@
-"""The paper's analysis ("Experimental Results"), as its text states it (research/questionnaires.md §1).
+"""The paper's analysis ("Experimental Results"), as its text states it (docs/questionnaires.md, "The
+analysis").
 
 - Groups: erik, ebps, control, and enhanced = erik and ebps pooled (every participant of both).
 - Each comparison is of two groups: Shapiro–Wilk per group (normal when p > 0.05); Student's t
@@ -7,10 +8,13 @@
   else the one-sample Wilcoxon signed-rank test with `zero_method="pratt"` (a scale mean can sit exactly
   on the midpoint; pratt keeps those scores in the ranking rather than discarding them).
 - Classes: Strong E-D, Soft E-D, T-D from the paper's definitions, `none` when no definition fits;
-  the classes the seed's text gives are not reproduced (research §1.1).
+  the classes the paper's text gives are not reproduced (docs/questionnaires.md, "Where the paper
+  contradicts itself"). A measure with no comparison tested has no class (empty); an untested
+  comparison counts as no difference.
 - Optional post-hoc column: Kruskal–Wallis over erik, ebps, control with Dunn's test (two-sided,
   Holm-adjusted) for the three pairs; enhanced overlaps two groups, so it has no post-hoc cell.
-Groups smaller than 2 (3 for Shapiro–Wilk) get no test (`none`) rather than a meaningless p.
+Groups smaller than 2 (3 for Shapiro–Wilk) get no test (`none`) rather than a meaningless p; their
+polarity is `n too small`, never `neutral`.
 """
 
 from __future__ import annotations
@@ -37,6 +41,9 @@ COMPARISONS = (
     ("erik-ebps", Condition.ERIK.value, Condition.EBPS.value),
 )
 STRONG, SOFT, TECH, NONE = "Strong E-D", "Soft E-D", "T-D", "none"
+NOT_TESTED = ""  # the class of a measure none of whose comparisons was tested
+TOO_SMALL = "n too small"  # the polarity of a group with fewer than 2 values
+MIN_N = 2
 NAN = float("nan")
 
 
@@ -93,12 +100,16 @@ class Comparison:
     def significant(self) -> bool:
         return math.isfinite(self.p) and self.p < ALPHA
 
+    @property
+    def tested(self) -> bool:
+        return self.test != "none"
+
 
 def compare(
     measure: str, name: str, a: np.ndarray, b: np.ndarray, normal_a: bool, normal_b: bool
 ) -> Comparison:
     """The paper's rule: Student's t when both groups are normal, else Mann–Whitney U (two-sided)."""
-    if len(a) < 2 or len(b) < 2:
+    if len(a) < MIN_N or len(b) < MIN_N:
         return Comparison(measure, name, "none", NAN, NAN)
     if normal_a and normal_b:
         statistic, p = _quiet(stats.ttest_ind, a, b, equal_var=True)
@@ -126,6 +137,12 @@ class Polarity:
 
     @property
     def polarity(self) -> str:
+        """positive / negative (significantly above / below the midpoint), neutral (not significantly
+        either, or every answer on it), `n too small` (fewer than 2 values), `not tested` (no p)."""
+        if self.n < MIN_N:
+            return TOO_SMALL
+        if self.test == "none":
+            return "neutral" if self.mean == self.midpoint else "not tested"
         if not (math.isfinite(self.p) and self.p < ALPHA):
             return "neutral"
         return "positive" if self.mean > self.midpoint else "negative"
@@ -133,7 +150,7 @@ class Polarity:
 
 def polarity(measure: str, group: str, x: np.ndarray, midpoint: float, normal: bool) -> Polarity:
     mean = float(np.mean(x)) if len(x) else NAN
-    if len(x) < 2 or np.all(x == midpoint):
+    if len(x) < MIN_N or np.all(x == midpoint):
         return Polarity(measure, group, len(x), mean, midpoint, "none", NAN, NAN)
     if normal:
         statistic, p = _quiet(stats.ttest_1samp, x, midpoint)
@@ -235,7 +252,8 @@ def analyse(table: MeasureTable, with_posthoc: bool = True) -> Analysis:
             for name, a, b in COMPARISONS
         ]
         comparisons.extend(mine)
-        classes[measure.id] = classify({c.comparison: c.significant for c in mine})
+        tested = any(c.tested for c in mine)  # an untested comparison counts as no difference
+        classes[measure.id] = classify({c.comparison: c.significant for c in mine}) if tested else NOT_TESTED
         if measure.midpoint is not None:
             polarities.extend(_polarities(measure, groups, gate))
         if with_posthoc:

@@ -85,7 +85,18 @@ def test_groups_too_small_or_constant_get_no_test_rather_than_a_p() -> None:
     assert analysis.comparison("m", "ebps-control").test == "none"  # no ebps at all
     control = next(n for n in analysis.normality if n.group == "control")
     assert math.isnan(control.p) and not control.normal  # every value equal: untestable
-    assert analysis.classes["m"] == stats.NONE
+    assert analysis.classes["m"] == stats.NOT_TESTED == ""  # not tested: no class, not "none"
+
+
+def test_a_group_too_small_to_test_is_n_too_small_never_neutral() -> None:
+    analysis = stats.analyse(
+        table_of({Condition.ERIK: [5.0], Condition.EBPS: [], Condition.CONTROL: [3.5, 3.5, 3.5]}, 3.5), False
+    )
+    by_group = {p.group: p for p in analysis.polarities}
+    assert by_group["erik"].polarity == by_group["ebps"].polarity == "n too small"
+    assert by_group["erik"].test == "none"
+    assert by_group["control"].polarity == "neutral"  # every answer on the midpoint: nothing to test
+    assert by_group["enhanced"].polarity == "n too small"  # erik's one value
 
 
 def test_polarity_against_the_midpoint() -> None:
