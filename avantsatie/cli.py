@@ -175,6 +175,11 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument(
         "--jobs", type=int, default=None, metavar="N", help="worker processes (default: one per core)"
     )
+    simulate.add_argument(
+        "--csv",
+        action="store_true",
+        help="CSV on stdout (one row per session and level) instead of the tables",
+    )
 
     screens = sub.add_parser(
         "screens",

@@ -11,7 +11,13 @@ from avantsatie.config import Condition, Config
 from avantsatie.music.scores import Piece
 from avantsatie.robot.ebps import ProgressBar
 from avantsatie.sim.player import Strategy
-from avantsatie.sim.study import compare_wrong_totals, comparison_table, simulate_study, study_table
+from avantsatie.sim.study import (
+    compare_wrong_totals,
+    comparison_table,
+    simulate_study,
+    study_csv,
+    study_table,
+)
 
 
 def run_simulate(
@@ -33,19 +39,26 @@ def run_simulate(
         jobs=args.jobs,
     )
     wall_s = time.perf_counter() - start
+    # With --csv, stdout holds the CSV alone; what a person reads goes to stderr.
+    note = sys.stderr if args.csv else sys.stdout
     print(
         f"strategy {args.strategy}, {args.participants} participants per condition, seeds {args.seed}…,"
-        f" {len(results)} sessions in {wall_s:.0f} s"
+        f" {len(results)} sessions in {wall_s:.0f} s",
+        file=note,
     )
-    print(study_table(results))
-    if len({r.condition for r in results}) > 1 and args.participants > 1:
-        print()
-        print(comparison_table(compare_wrong_totals(results)))
+    if args.csv:
+        print(study_csv(results), end="")
+    else:
+        print(study_table(results))
+        if len({r.condition for r in results}) > 1 and args.participants > 1:
+            print()
+            print(comparison_table(compare_wrong_totals(results)))
     learned = sum(r.learned for r in results)
-    print(f"\n{learned} of {len(results)} players came to trust what they learned of the robot")
+    print(f"\n{learned} of {len(results)} players came to trust what they learned of the robot", file=note)
     if args.session_dir is not None:
         print(
-            f"session folders in {args.session_dir} (python -m avantsatie report {args.session_dir} --out …)"
+            f"session folders in {args.session_dir} (python -m avantsatie report {args.session_dir} --out …)",
+            file=note,
         )
     incomplete = [r.participant for r in results if not r.completed]
     if incomplete:

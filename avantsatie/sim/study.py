@@ -388,7 +388,8 @@ def study_table(results: Sequence[SimulatedSession]) -> str:
         return f"{mean:.{digits}f} ± {sd:.{digits}f}"
 
     rows = [
-        "| condition | level | n | time_s | wrong_hot | wrong_cold | wrong_total |",
+        "| condition | level | n | time_s (mean ± SD) | wrong_hot (mean ± SD) | wrong_cold (mean ± SD)"
+        " | wrong_total (mean ± SD) |",
         "|---|---|---|---|---|---|---|",
     ]
     conditions = list(dict.fromkeys(r.condition for r in results))
@@ -444,10 +445,59 @@ def compare_wrong_totals(results: Sequence[SimulatedSession]) -> list[Comparison
 
 
 def comparison_table(comparisons: Sequence[Comparison]) -> str:
-    rows = ["| wrong_total | median | median | Mann–Whitney U | p |", "|---|---|---|---|---|"]
+    """wrong_total's median per condition (a column each, headed by the condition), then one row per
+    test, the pair named in the row: no header that says "median" without saying whose."""
+    medians: dict[Condition, float] = {}
     for c in comparisons:
-        rows.append(
-            f"| {c.first.value}–{c.second.value} | {c.first_median:.1f} | {c.second_median:.1f} |"
-            f" {c.u:.1f} | {c.p:.4f} |"
-        )
+        medians.setdefault(c.first, c.first_median)
+        medians.setdefault(c.second, c.second_median)
+    shown = [c for c in Condition if c in medians]
+    rows = [
+        "| wrong_total per session | " + " | ".join(f"{c.value}" for c in shown) + " |",
+        "|---" * (len(shown) + 1) + "|",
+        "| median | " + " | ".join(f"{medians[c]:.1f}" for c in shown) + " |",
+        "",
+        "| Mann–Whitney U of wrong_total (two-sided) | U | p |",
+        "|---|---|---|",
+    ]
+    rows += [f"| {c.first.value} vs {c.second.value} | {c.u:.1f} | {c.p:.4f} |" for c in comparisons]
     return "\n".join(rows)
+
+
+SIMULATE_CSV_HEADER = (
+    "participant",
+    "condition",
+    "seed",
+    "completed",
+    "level",
+    "time_s",
+    "wrong_hot",
+    "wrong_cold",
+    "wrong_total",
+)
+
+
+def study_csv(results: Sequence[SimulatedSession]) -> str:
+    """`simulate --csv`: one row per simulated session and level, full precision, for machines."""
+    import csv
+    import io
+
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(SIMULATE_CSV_HEADER)
+    for r in results:
+        for m in r.levels:
+            writer.writerow(
+                (
+                    r.participant,
+                    r.condition.value,
+                    r.seed,
+                    r.completed,
+                    m.level,
+                    round(m.time_s, 6),
+                    m.wrong_hot,
+                    m.wrong_cold,
+                    m.wrong_total,
+                )
+            )
+    return buffer.getvalue()

@@ -96,13 +96,29 @@ def sessions_csv(rows: Sequence[SessionRow]) -> str:
     return buf.getvalue()
 
 
+NUMERIC = {"time_s", "wrong_hot", "wrong_cold", "wrong_total", "correct"}
+
+
+def cell(row: SessionRow, column: str) -> str:
+    """A table cell: time to 0.1 s (fixed decimals), counts as integers, text as written."""
+    value = getattr(row, column)
+    return f"{value:.1f}" if column == "time_s" else str(value)
+
+
 def sessions_table(rows: Sequence[SessionRow]) -> str:
-    """A fixed-width table with a count per outcome at the end."""
+    """A fixed-width table, numbers right-aligned, with a count per outcome at the end (`--csv` keeps
+    full precision for machines)."""
     shown = [c for c in COLUMNS if c != "folder"]
-    cells = [[str(getattr(r, c)) for c in shown] for r in rows]
+    cells = [[cell(r, c) for c in shown] for r in rows]
     widths = [max([len(c), *(len(row[i]) for row in cells)]) for i, c in enumerate(shown)]
-    lines = ["  ".join(c.ljust(w) for c, w in zip(shown, widths, strict=True))]
-    lines += ["  ".join(v.ljust(w) for v, w in zip(row, widths, strict=True)) for row in cells]
+
+    def line(values: Sequence[str]) -> str:
+        return "  ".join(
+            (v.rjust(w) if c in NUMERIC else v.ljust(w))
+            for v, w, c in zip(values, widths, shown, strict=True)
+        ).rstrip()
+
+    lines = [line(shown), *(line(row) for row in cells)]
     outcomes: dict[str, int] = {}
     for r in rows:
         outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1

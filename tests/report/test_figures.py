@@ -126,7 +126,7 @@ def test_every_text_is_at_least_9_pt_each_axis_has_a_unit_and_each_bar_its_n() -
     panels = figures.objective_panels(table.measures)
     fig = figures.bar_figure(table, panels, "a) Objective")
     try:
-        assert min(t.get_fontsize() for t in texts(fig)) >= 9
+        assert min(float(t.get_fontsize()) for t in texts(fig)) >= 9
         labels = [ax.get_ylabel() for ax in fig.axes]
         assert labels == ["time guessing per session (s)", "wrong guesses per session (count)"]
         ns = sorted(t.get_text().strip() for t in texts(fig) if t.get_text().strip().startswith("n="))
