@@ -115,7 +115,8 @@ border-radius:.4rem;background:#fff;font-weight:600}
 .opt input:focus-visible+span{outline:3px solid #e69500;outline-offset:2px}
 .ends{display:flex;justify-content:space-between;gap:1rem;margin-top:.25rem;font-size:.8rem;color:#444}
 .ends span:last-child{text-align:right}
-.mid{text-align:center;font-size:.8rem;color:#444}
+.ends.three{display:grid;grid-template-columns:minmax(0,1fr) auto minmax(0,1fr)}
+.ends .mid{text-align:center;white-space:nowrap}
 .ios{grid-template-columns:repeat(auto-fit,minmax(6.5rem,1fr))}
 .ios .opt span{flex-direction:column;padding:.25rem;font-weight:400}
 .ios svg{display:block;width:100%;height:auto}
@@ -129,13 +130,17 @@ footer{font-size:.75rem;color:#555;border-top:1px solid #ccc;margin-top:2rem;pad
 footer li{margin:.2rem 0}
 """
 
-# IOS geometry (ours; the published figure was not measured): pair 1 touches (centre distance 2r),
-# the distance shrinks linearly to 0.2r at pair 7 (almost complete overlap, as the figure is
-# described), and each pair's radius is chosen so that the area the two circles cover together is
-# the same in every picture, one of Aron et al.'s design requirements (research §3).
+# IOS geometry (ours; the published figure was not measured, docs/questionnaires.md "IOS"): pair 1
+# touches (centre distance 2r), the distance shrinks linearly to 0.2r at pair 7 (almost complete
+# overlap, as the figure is described), and each pair's radius is chosen so that the area the two
+# circles cover together is the same in every picture, one of Aron et al.'s design requirements.
+# The labels sit outside both circles — "me" above the left one, "robot" below the right one — each in
+# its circle's colour (and the robot's circle dashed), so no line runs through a label at any overlap.
 IOS_STEPS = 7
 _IOS_R1 = 44.0
-_IOS_W, _IOS_H = 200.0, 136.0
+_IOS_W, _IOS_H = 200.0, 186.0
+IOS_LABEL_PX = 22.0
+IOS_ME_COLOUR, IOS_ROBOT_COLOUR = "#1b5e9e", "#b34700"
 
 
 def _union_factor(f: float) -> float:
@@ -151,18 +156,23 @@ def ios_circles(step: int) -> tuple[float, float]:
 
 
 def ios_svg(step: int, me: str, robot: str) -> str:
-    """One IOS picture: two circles labelled `me` (left) and `robot` (right)."""
+    """One IOS picture: two circles, `me` (left, labelled above) and `robot` (right, labelled below)."""
     r, d = ios_circles(step)
     cy = _IOS_H / 2
     x_me, x_robot = _IOS_W / 2 - d / 2, _IOS_W / 2 + d / 2
-    shift = 0.55 * r * (1 - d / (2 * r))  # labels at the centres when apart, outwards as they overlap
-    lx_me, lx_robot = x_me - shift, x_robot + shift
+    gap = 6.0  # between a label and the circles' outermost line
+    y_me = cy - r - gap - 0.25 * IOS_LABEL_PX  # baseline: the glyphs' descent stays above the gap
+    y_robot = cy + r + gap + 0.8 * IOS_LABEL_PX  # baseline: the cap height stays below the gap
     return (
         f'<svg viewBox="0 0 {_IOS_W:g} {_IOS_H:g}" aria-hidden="true" focusable="false">'
-        f'<circle cx="{x_me:.1f}" cy="{cy:g}" r="{r:.1f}" fill="none" stroke="#111" stroke-width="2.5"/>'
-        f'<circle cx="{x_robot:.1f}" cy="{cy:g}" r="{r:.1f}" fill="none" stroke="#111" stroke-width="2.5"/>'
-        f'<text x="{lx_me:.1f}" y="{cy + 5:g}" text-anchor="middle" font-size="17">{escape(me)}</text>'
-        f'<text x="{lx_robot:.1f}" y="{cy + 5:g}" text-anchor="middle" font-size="17">{escape(robot)}</text>'
+        f'<circle class="me" cx="{x_me:.1f}" cy="{cy:g}" r="{r:.1f}" fill="none"'
+        f' stroke="{IOS_ME_COLOUR}" stroke-width="2.5"/>'
+        f'<circle class="robot" cx="{x_robot:.1f}" cy="{cy:g}" r="{r:.1f}" fill="none"'
+        f' stroke="{IOS_ROBOT_COLOUR}" stroke-width="2.5" stroke-dasharray="7 4"/>'
+        f'<text class="me" x="{x_me:.1f}" y="{y_me:.1f}" text-anchor="middle" font-size="{IOS_LABEL_PX:g}"'
+        f' fill="{IOS_ME_COLOUR}">{escape(me)}</text>'
+        f'<text class="robot" x="{x_robot:.1f}" y="{y_robot:.1f}" text-anchor="middle"'
+        f' font-size="{IOS_LABEL_PX:g}" fill="{IOS_ROBOT_COLOUR}">{escape(robot)}</text>'
         "</svg>"
     )
 
@@ -189,8 +199,12 @@ def _options(item: Item, block: Block, lang: str, chosen: int | None) -> str:
         )
     parts.append("</div>")
     if block is Block.ATTRIBUTES:
+        # RoSAS's three anchors, the midpoint centred under the middle option (5 of 9 is the row's centre)
+        middle = (item.points + 1) // 2
         parts.append(
-            f'<div class="ends"><span>1 {escape(anchors[0])}</span><span>9 {escape(anchors[-1])}</span></div>'
+            f'<div class="ends three"><span>1 {escape(anchors[0])}</span>'
+            f'<span class="mid">{middle} {escape(anchors[middle - 1])}</span>'
+            f"<span>{item.points} {escape(anchors[-1])}</span></div>"
         )
     else:
         parts.append(

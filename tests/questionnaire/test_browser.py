@@ -188,3 +188,62 @@ async def test_phone_fits_and_an_incomplete_form_is_refused(
     assert await page.locator(f'input[name="TP1"][value="{answers["TP1"]}"]').is_checked()  # answers kept
     assert await page.locator("fieldset.missing").count() == len(skipped)
     await _assert_fits(page, tmp_path / "phone-refused.png")
+
+
+# Per IOS picture: does either circle's line (stroke included) pass through either label's box, do
+# the labels overlap, and does a label leave the picture? In the picture's own units, with the
+# browser's real font metrics (getBBox).
+IOS_LABELS_JS = """() => [...document.querySelectorAll('.ios svg')].map(svg => {
+  const circles = [...svg.querySelectorAll('circle')].map(c => ({
+    x: c.cx.baseVal.value, y: c.cy.baseVal.value, r: c.r.baseVal.value,
+    half: parseFloat(c.getAttribute('stroke-width')) / 2}));
+  const boxes = [...svg.querySelectorAll('text')].map(t => t.getBBox());
+  const vb = svg.viewBox.baseVal;
+  const crossed = [];
+  boxes.forEach((b, i) => circles.forEach((c, j) => {
+    const nx = Math.max(b.x, Math.min(c.x, b.x + b.width)), ny = Math.max(b.y, Math.min(c.y, b.y + b.height));
+    const near = Math.hypot(nx - c.x, ny - c.y);
+    const far = Math.max(...[[b.x, b.y], [b.x + b.width, b.y], [b.x, b.y + b.height],
+      [b.x + b.width, b.y + b.height]].map(([x, y]) => Math.hypot(x - c.x, y - c.y)));
+    if (near <= c.r + c.half && far >= c.r - c.half) crossed.push([i, j]);
+  }));
+  const [a, b] = boxes;
+  const overlap = a.x < b.x + b.width && b.x < a.x + a.width && a.y < b.y + b.height && b.y < a.y + a.height;
+  const outside = boxes.some(b => b.x < vb.x || b.y < vb.y || b.x + b.width > vb.x + vb.width
+    || b.y + b.height > vb.y + vb.height);
+  const shown = svg.getBoundingClientRect();
+  const label_px = Math.min(...boxes.map(b => b.height)) * shown.width / vb.width;
+  return {crossed, overlap, outside, width: shown.width, label_px};
+})"""
+# RoSAS's anchors as the page shows them: the three texts under the first attribute item, the middle
+# one's centre against the centre of option 5, and whether it is visible at all.
+ROSAS_ANCHORS_JS = """() => {
+  const fs = document.querySelector('#q-RC1');
+  const ends = [...fs.querySelectorAll('.ends span')];
+  const mid = fs.querySelector('.ends .mid').getBoundingClientRect();
+  const five = fs.querySelector('input[value="5"]').closest('label').getBoundingClientRect();
+  const style = getComputedStyle(fs.querySelector('.ends .mid'));
+  return {texts: ends.map(e => e.textContent), mid_centre: mid.left + mid.width / 2,
+          five_centre: five.left + five.width / 2, height: mid.height, visible: style.visibility,
+          px: parseFloat(style.fontSize)};
+}"""
+
+
+@pytest.mark.parametrize("viewport", [TABLET, PHONE], ids=["tablet", "phone"])
+async def test_ios_labels_clear_of_the_lines_and_rosas_neutral_visible(
+    url: str, browser: Browser, tmp_path: Path, viewport: dict[str, int]
+) -> None:
+    page = await _page(browser, viewport, [])
+    await page.goto(url)
+    await page.locator("#q-IOS").screenshot(path=str(tmp_path / f"ios-{viewport['width']}.png"))
+    pictures: list[dict[str, Any]] = await page.evaluate(IOS_LABELS_JS)
+    assert len(pictures) == 7
+    for step, picture in enumerate(pictures, start=1):
+        assert not picture["crossed"] and not picture["overlap"] and not picture["outside"], (step, picture)
+        assert picture["width"] >= 80, (step, picture)  # each picture large enough to tell apart
+        assert picture["label_px"] >= 12, (step, picture)  # the labels as large as the page's small print
+    await page.locator("#q-RC1").screenshot(path=str(tmp_path / f"rosas-{viewport['width']}.png"))
+    anchors: dict[str, Any] = await page.evaluate(ROSAS_ANCHORS_JS)
+    assert anchors["texts"] == ["1 Definitely not associated", "5 Neutral", "9 Definitely associated"]
+    assert anchors["visible"] == "visible" and anchors["height"] > 0 and anchors["px"] >= 12
+    assert abs(anchors["mid_centre"] - anchors["five_centre"]) < 2, anchors
