@@ -43,7 +43,7 @@ if not CHROMIUM.exists() and not os.environ.get("CI"):
         allow_module_level=True,
     )
 
-from playwright.async_api import Browser, Page, async_playwright  # noqa: E402
+from playwright.async_api import Browser, Page, ViewportSize, async_playwright  # noqa: E402
 
 # What sticks out of the viewport sideways: the page's scroll width and up to five offending elements.
 OVERFLOW_JS = """() => {
@@ -101,7 +101,8 @@ async def browser() -> AsyncIterator[Browser]:
 
 
 async def _page(browser: Browser, viewport: dict[str, int], requests: list[str]) -> Page:
-    context = await browser.new_context(viewport=viewport, has_touch=True)
+    size = ViewportSize(width=viewport["width"], height=viewport["height"])
+    context = await browser.new_context(viewport=size, has_touch=True)
     page = await context.new_page()
     page.on("request", lambda request: requests.append(request.url))
     return page
