@@ -214,7 +214,7 @@ class ExpressionsConfig(Model):
 
 
 class ErikConfig(Model):
-    """ERIK's hyperparameters (research/erik.md §1.7, §6)."""
+    """ERIK's hyperparameters (docs/erik.md: the error function, project choices)."""
 
     threshold: PositiveFloat = 0.04
     orientation_weight: NonNegativeFloat = 1.0
@@ -231,7 +231,7 @@ class ErikConfig(Model):
 
 
 class FilterConfig(Model):
-    """Per-joint motion-filter limits (Nutty Motion Filter, research/erik.md §1.8) as effective limits."""
+    """Per-joint motion-filter limits (Nutty Motion Filter, docs/erik.md) as effective limits."""
 
     velocity_deg_s: PositiveFloat = 240.0
     acceleration_deg_s2: PositiveFloat = 1500.0
@@ -272,7 +272,7 @@ class NodConfig(Model):
 
 
 class BreathingConfig(Model):
-    """Animacy (research/erik.md §6): per joint, two slow incommensurate sinusoids added to the posture."""
+    """Animacy (docs/erik.md): per joint, two slow incommensurate sinusoids added to the posture."""
 
     enabled: bool = True
     frequencies_hz: tuple[PositiveFloat, PositiveFloat] = (0.25, 0.41)

@@ -1,4 +1,4 @@
-"""Latest-value signals: overwritten, never queued (DESIGN.md §3)."""
+"""Latest-value signals: overwritten, never queued (docs/design.md §3)."""
 
 from __future__ import annotations
 

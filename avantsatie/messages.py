@@ -1,4 +1,4 @@
-"""Typed, frozen messages that cross task boundaries (DESIGN.md §3).
+"""Typed, frozen messages that cross task boundaries (docs/design.md §3).
 
 Latest-value signals (RobotIntent, FaceTarget, ScreenState) are overwritten, never queued;
 events (NoteEvent) are queued and never dropped.

@@ -27,7 +27,7 @@ def speed_factor(text: str) -> float:
 
 
 def real_robot_speed(config: Config, servo_port: str | None, speed: float) -> str | None:
-    """DESIGN.md §8 ◆: a real servo bus runs in real time only (the robot stack runs on the game clock)."""
+    """docs/design.md §8 ◆: a real servo bus runs in real time only (the robot runs on the game clock)."""
     if speed == 1.0:
         return None
     real = f"--servo-port {servo_port}" if servo_port is not None else None

@@ -8,7 +8,7 @@ function, joint limit model and tricks, not the paper's Alg. 3; a full orientati
 slide (the posture and its mirror image landed on the orientation, the better one polished along the
 self-motion). See its docstring.
 
-Skeleton C (research/erik.md §2: 5 DoF Y-X-X-Z-Y, ±π/2, lengths 10/30/30/0/40 from its DH table, here
+Skeleton C (docs/erik.md: 5 DoF Y-X-X-Z-Y, ±π/2, lengths 10/30/30/0/40 from its DH table, here
 in centimetres): postures sweep the three non-twister joints over ±90° in 15° steps (13³ = 2197; the
 paper does not say its step, it had 3789), targets are every Y·X·Z yaw/pitch/roll combination on an
 18° grid over [−π, π) (8000, upside-down and axis-aligned ones included), and a deterministic

@@ -1,4 +1,4 @@
-"""Benchmark: a whole simulated study through the real robot stack (DESIGN.md §8), on every core.
+"""Benchmark: a whole simulated study through the real robot stack (docs/design.md §8), on every core.
 
 N `hints` players per condition (the paper's 19 by default) play the whole game through the game,
 the condition's controller, the motion filter and the simulated servos in virtual time; then the same

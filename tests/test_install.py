@@ -1,4 +1,4 @@
-"""Installs like a product (DESIGN.md §8 ◆): `init DIR` gives an editable installation; a non-editable
+"""Installs like a product (docs/design.md §8 ◆): `init DIR` gives an editable installation; a non-editable
 install runs from any directory with the packaged default config, and sessions go to ./sessions."""
 
 from __future__ import annotations

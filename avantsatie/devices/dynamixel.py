@@ -1,4 +1,4 @@
-"""Dynamixel Protocol 2.0 packets (DESIGN.md §5 ◆ `avantsatie.devices.dynamixel`): pure functions that build
+"""Dynamixel Protocol 2.0 packets (docs/design.md §5 ◆ `devices.dynamixel`): pure functions that build
 and parse ping, read, write, sync write and status packets, byte stuffing included.
 
 They live with the servo bus in `avantsatie.devices.servos.dynamixel`; this module is their stable name.

@@ -1,4 +1,4 @@
-"""The study's objective measures per level (DESIGN.md §5), and their recount from a session's events."""
+"""The study's objective measures per level (docs/design.md §5), and their recount from a session's events."""
 
 from __future__ import annotations
 

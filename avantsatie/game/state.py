@@ -2,7 +2,7 @@
 
 No I/O and no sleeping: timers are events the runtime feeds back (a `Schedule` command asks for a
 `TimerFired` with the same token at a game time; a newer schedule supersedes older ones). Every rule
-of DESIGN.md §1 lives here, so every rule is a unit test without asyncio.
+of docs/design.md §1 lives here, so every rule is a unit test without asyncio.
 """
 
 from __future__ import annotations
@@ -112,7 +112,7 @@ class Phase(enum.Enum):
 
 
 class Game:
-    """The AvantSatie game for one participant (DESIGN.md §1)."""
+    """The AvantSatie game for one participant (docs/design.md §1)."""
 
     def __init__(
         self,

@@ -4,7 +4,7 @@ The web form (`questionnaire serve`), the paper-form template and the `report` c
 so an item id means the same thing everywhere. Answers are stored raw (1..points); keying is applied
 only when scoring.
 
-Scales (research/questionnaires.md §1, §7; response formats from the seed, "measures"):
+Scales (docs/questionnaires.md; response formats from the seed, "measures"):
 - the seed's own RPU (tp TP1–4, tu TU1–4), RIM (ri RI1–7, rm RM1–4) and AIL (AIL1–4), texts exactly as
   in the seed's table, 6-point Likert;
 - Networked Minds (Harms & Biocca 2004): CP1–CP6 = source items 1–6, PMU1–PMU6 = source items 13–18,
@@ -17,9 +17,9 @@ Scales (research/questionnaires.md §1, §7; response formats from the seed, "me
   own English wording was not available to check.
 
 Composite scales are the mean of ALL their items, not the mean of the sub-dimension means (the seed
-does not say; research §1.1.3): RPU = mean of 8 items, RIM = mean of 11, NM = mean of 12.
+does not say; docs/questionnaires.md): RPU = mean of 8 items, RIM = mean of 11, NM = mean of 12.
 
-Reverse-keyed items (`reverse=True`, scored as points + 1 − answer), research §6.1–6.2:
+Reverse-keyed items (`reverse=True`, scored as points + 1 − answer), docs/questionnaires.md, Keying:
 - PMU5 ("Understanding the robot was difficult") and PMU6 ("The robot had difficulty understanding
   me"): negatively worded and reverse-keyed in the source.
 - RD1–RD6 (RoSAS discomfort): the seed's "inverting the scores in negative scales". Its text calls RD

@@ -1,4 +1,4 @@
-"""The report's CSV files (DESIGN.md §8 ◆), as text: built in memory so that nothing reaches OUT
+"""The report's CSV files (docs/design.md §8 ◆), as text: built in memory so that nothing reaches OUT
 before everything has been computed."""
 
 from __future__ import annotations

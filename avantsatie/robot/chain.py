@@ -2,9 +2,9 @@
 
 Each joint turns about its `axis` (in its own local frame); `segment_m` is the offset from the joint
 to the next one (the last: to the end effector, the face), also in the joint's local frame, which is
-its parent's frame after the parent's rotation. ERIK's convention (research/erik.md §1.1) puts the
+its parent's frame after the parent's rotation. ERIK's convention (docs/erik.md) puts the
 segment along local +Y, but any offset works. The base frame is the robot frame: +Y up, +Z forward
-(DESIGN.md §4). Quaternions are (w, x, y, z).
+(docs/design.md §4). Quaternions are (w, x, y, z).
 
 A joint's *pointing axis* is its unit segment (local +Y for a zero-length segment, as in ERIK's
 d = Ω·Ŷ), or `pointing_axis` when given: a real robot's brackets put the next pivot a centimetre or

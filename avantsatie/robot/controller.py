@@ -1,6 +1,6 @@
 """The fixed-rate robot controller: latest intent and face → one sync-write of every joint per tick.
 
-Per tick (DESIGN.md §3): the gaze arbiter picks the target and direction → the posture
+Per tick (docs/design.md §3): the gaze arbiter picks the target and direction → the posture
 synthesizer (ERIK, EBPS or Control) → the nod and breathing layers → the motion filter (which
 clamps to the joint limits last) → one `write_goals` call with all joints.
 

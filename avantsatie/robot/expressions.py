@@ -3,8 +3,8 @@
 The classifier answers "which expression is the robot showing?" from joint angles alone, so tests can
 check the hint survives gaze, blending, breathing and filtering. It compares the *bending* joints
 (twisters, such as the base yaw that follows the gaze, carry no expression) and is blind to one
-mirror: when ERIK turns a base twister by a half turn it negates the bends above it (research/erik.md
-§1.2 SafeTwist), which leaves every segment's direction, and so the robot's visible shape, unchanged.
+mirror: when ERIK turns a base twister by a half turn it negates the bends above it (docs/erik.md,
+SafeTwist), which leaves every segment's direction, and so the robot's visible shape, unchanged.
 
 Where it has the robot's ERIK (`Expressions.from_config`), the references are the expressions *aimed
 where the robot is looking* (the direction of its face, by forward kinematics): looking down at a key

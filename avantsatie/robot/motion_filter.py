@@ -1,4 +1,4 @@
-"""The Nutty Motion Filter (research/erik.md §1.8), one per joint, with a hard safety envelope.
+"""The Nutty Motion Filter (docs/erik.md), one per joint, with a hard safety envelope.
 
 Two stages per joint and per tick:
 
@@ -6,7 +6,7 @@ Two stages per joint and per tick:
    set-point in one tick", passed through the stabiliser H(σ, ρ) (which suppresses small
    velocities, so tracker noise does not make the robot twitch), then jerk → acceleration →
    velocity, each through the soft limiter λ(x, k) = (k/2)·tanh(x/(k/2)). λ saturates at k/2, so
-   it is given twice the effective limits (research/erik.md §6).
+   it is given twice the effective limits (docs/erik.md, project choices).
 2. **Envelope** — the NMF's soft limiters do not bound the output's finite differences exactly, and
    nothing in it knows about joint ranges, so the chosen acceleration is then projected onto the
    set of accelerations from which the joint can still always stop: |jerk| ≤ J, |acc| ≤ A,
@@ -116,7 +116,7 @@ def _js_preset(
     )
 
 
-# The author's JS presets (research/erik.md §1.8): σ, ρ | V, A, J as passed to λ | order. All but
+# The author's JS presets (docs/erik.md): σ, ρ | V, A, J as passed to λ | order. All but
 # "pendular" (whose point is the swing) keep the envelope's stop-on-the-set-point guard.
 PRESETS: dict[str, FilterParams] = {
     "slow": _js_preset(1.0, 0.0, 40.0, 10.0, 100.0, 1),

@@ -1,4 +1,4 @@
-"""Simulated studies through the real robot (DESIGN.md §8 ◆): many simulated participants per condition.
+"""Simulated studies through the real robot (docs/design.md §8 ◆): many simulated participants per condition.
 
 Each session plays the real game (Game + GameRunner) and the real robot stack — the condition's
 controller (ERIK / EBPS / Control posture synthesis, gaze arbiter, nod and breathing layers, motion

@@ -1,4 +1,4 @@
-"""The Adelino board's frames byte for byte (research/adelino-hardware.md §3), and the stream parser."""
+"""The Adelino board's frames byte for byte (docs/adelino.md, Sources), and the stream parser."""
 
 from __future__ import annotations
 

@@ -65,7 +65,7 @@ MANUAL_VECTORS = [
     (status_packet(2, 0, hexbytes("24")), "FF FF FD 00 02 05 00 55 00 24 8B A9"),
 ]
 
-# What dynamixel-sdk 4.1.0 put on the wire (research/ecosystem.md §5).
+# What dynamixel-sdk 4.1.0 put on the wire (docs/dependencies.md).
 SDK_VECTORS = [
     (write_packet(1, 116, u32(2048)), "FF FF FD 00 01 09 00 03 74 00 00 08 00 00 42 89"),
     (

@@ -123,7 +123,7 @@ def test_our_packets_match_the_sdk_byte_for_byte(ours: bytes, sdk: object) -> No
 
 
 def test_the_sdk_drops_stuffing_on_transmit_and_we_do_not() -> None:
-    """The SDK's own bug (research/ecosystem.md §5): here the manual's rule is the reference."""
+    """The SDK's own bug (docs/dependencies.md): here the manual's rule is the reference."""
     payload = b"\xff\xff\xfd\x00"
     sdk = sdk_bytes(lambda p: HANDLER.writeTxOnly(p, 1, 116, 4, list(payload)))
     ours = write_packet(1, 116, payload)

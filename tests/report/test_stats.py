@@ -13,7 +13,7 @@ from avantsatie.config import Condition
 from avantsatie.report import stats
 from avantsatie.report.measures import OBJECTIVE, Measure, MeasureTable
 
-# research/questionnaires.md §1.1.2: the seed's table patterns (ERIK–Ctrl, EBPS–Ctrl, Enh–Ctrl, ERIK–EBPS)
+# docs/questionnaires.md's contradictions table: patterns (ERIK–Ctrl, EBPS–Ctrl, Enh–Ctrl, ERIK–EBPS)
 # and the class the paper's own definitions give them (not the class its text claims).
 PATTERNS = [
     ("AIL", (1, 0, 1, 0), stats.SOFT),

@@ -1,6 +1,6 @@
 """Faces in webcam frames: OpenCV's Haar frontal-face cascade, run on a downscaled grey frame.
 
-opencv-python-headless < 5 ships the cascade (OpenCV 5 removed it, research/ecosystem.md §2). Its
+opencv-python-headless < 5 ships the cascade (OpenCV 5 removed it, docs/dependencies.md). Its
 smallest face is its 24 × 24 window, so running it on the frame scaled by `scale` is both what
 makes it fast and what bounds the faces it can see: at least 24 / scale pixels of the full frame
 (30 px at the default 0.8). The whole-frame search goes by octaves: OpenCV's detectMultiScale

@@ -1,8 +1,8 @@
 """Joint radians ↔ hobby-servo pulse widths for the Adelino board, and the config's cross-checks.
 
 The calibration is the author's (`[[servos.joints]]`: centre pulse, µs per radian on each side of the
-centre, inverted, min/max radians). The author's conversion code is not public (research/adelino-hardware.md
-§3), so this is ours: an angle is first clamped to [min_rad, max_rad], then
+centre, inverted, min/max radians). The author's conversion code is not public (docs/adelino.md,
+Sources), so this is ours: an angle is first clamped to [min_rad, max_rad], then
 
     offset_us = angle × (pwm_per_rad_pos if angle ≥ 0 else pwm_per_rad_neg)
     pulse_us  = center_pwm + offset_us       (center_pwm − offset_us when inverted)

@@ -1,6 +1,6 @@
 """The Adelino board's serial protocol, byte for byte: pure frame builders and a resynchronising parser.
 
-The author's Arduino firmware (research/adelino-hardware.md §3), 115200 baud, little-endian, every frame
+The author's Arduino firmware (docs/adelino.md, Sources), 115200 baud, little-endian, every frame
 ending in the XOR of all its preceding bytes:
 
     PC → board  joint command  AA 01  J1..J5 pulse widths (uint16 µs)  flags  xor        14 bytes

@@ -1,6 +1,6 @@
 """The simulated Adelino board on a pty: the real `AdelinoBoard` driver talks to it over serial.
 
-A twin of the author's firmware (research/adelino-hardware.md §3), not a mock: it parses the same frames
+A twin of the author's firmware (docs/adelino.md, Sources), not a mock: it parses the same frames
 (resynchronising, dropping bad checksums silently, no acknowledgement), clamps every width to 500–2500 µs,
 echoes the commanded widths in a state frame every 20 ms, and runs the 500 ms watchdog that sends every
 joint to 1500 µs unless the last command disabled it. Each hobby servo slews towards its pulse at its
@@ -34,7 +34,7 @@ from avantsatie.devices.servos.pty_peer import PtyPeer
 
 logger = logging.getLogger(__name__)
 
-HK_SECONDS_PER_60_DEG = (0.21, 0.16, 0.20, 0.17, 0.09)  # J1..J5 (research/adelino-hardware.md §2)
+HK_SECONDS_PER_60_DEG = (0.21, 0.16, 0.20, 0.17, 0.09)  # J1..J5 (docs/adelino.md, Sources)
 US_PER_DEG = 2000.0 / 180.0  # a hobby servo's 500–2500 µs over 180°
 WRONG_ECHO_OFFSET_US = 37
 CLOSE_TIMEOUT_S = 1.0  # wall seconds close() waits for the board's thread to stop

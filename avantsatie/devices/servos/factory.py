@@ -62,7 +62,7 @@ async def open_servo_bus(
     Raises:
         ConfigError: a servo model is unsupported, a joint's limits do not fit its servo, an Adelino joint
             has no calibration, or a real port on a sped-up clock (`cli` refuses that first: the backstop of
-            DESIGN.md §8 ◆ "a real robot is never sped up").
+            docs/design.md §8 ◆ "a real robot is never sped up").
         DeviceError: the serial port cannot be opened (named, with the baud rate).
     """
     real = port is not None or servos.backend == Backend.REAL
