@@ -45,7 +45,7 @@ OUT is written whole, or not at all: a new or empty OUT is filled; an OUT that h
 report is refused unless --force, which replaces it whole (no file of the earlier run is left);
 an OUT that holds anything else is always refused.
 Bad input: one line per problem, `FILE: location: problem (expected …)`, exit 2, nothing written.
-Example: .venv/bin/avantsatie report sessions/ --out report/ --format pdf
+Example: python -m avantsatie report sessions/ --out report/ --format pdf
 """
 
 
