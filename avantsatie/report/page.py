@@ -161,14 +161,14 @@ def per_level_table(study: StudyData) -> str:
             cells.setdefault((s.condition, played.level), []).append(played)
     rows = []
     for condition in Condition:
-        for level in sorted(lv for c, lv in cells if c is condition):
-            got = cells[(condition, level)]
+        for level_no in sorted(lv for c, lv in cells if c is condition):
+            got = cells[(condition, level_no)]
             values = "".join(
                 f"<td class='num'>{mean_sd([float(getattr(x, key)) for x in got])}</td>"
                 for key, _ in OBJECTIVE_MEASURES
             )
             rows.append(
-                f"<tr><td>{LABELS[condition.value]}</td><td class='num'>{level}</td>"
+                f"<tr><td>{LABELS[condition.value]}</td><td class='num'>{level_no}</td>"
                 f"<td class='num'>{len(got)}</td>{values}</tr>"
             )
     header = ["Condition", "Level", "n", *(label for _, label in OBJECTIVE_MEASURES)]
