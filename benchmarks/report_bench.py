@@ -21,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from avantsatie.report.command import build_report, catalogue, write_outputs
+from avantsatie.report.command import build_report, catalogue, render_figures, write_outputs
 from avantsatie.report.inputs import load_study
 from avantsatie.report.measures import measure_table
 from avantsatie.report.synthetic import write_study
@@ -32,7 +32,7 @@ def run_command(study: Path, out: Path, *extra: str) -> tuple[float, float]:
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     subprocess.run(
-        [sys.executable, "-m", "avantsatie", "report", str(study), "--out", str(out), *extra],
+        [sys.executable, "-m", "avantsatie", "report", str(study), "--out", str(out), "--force", *extra],
         check=True,
         stdout=subprocess.DEVNULL,
     )
@@ -58,7 +58,8 @@ def phases(study: Path, out: Path) -> list[tuple[str, float]]:
         stats.posthoc(measure.id, stats.groups_of(table.values[measure.id]))
     times.append(("post-hoc (Kruskal–Wallis + Dunn)", time.perf_counter() - t))
     t = time.perf_counter()
-    page.render_page(data, analysis, cat.items, (), [str(study)], False)
+    rendered, _ = render_figures(analysis)
+    page.render_page(data, analysis, cat.items, (), [str(study)], False, rendered)
     times.append(("report.html (3 figures)", time.perf_counter() - t))
     t = time.perf_counter()
     write_outputs(out, build_report([study], cat, with_posthoc=False).files)

@@ -13,10 +13,15 @@ import tempfile
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from avantsatie.errors import EXIT_CONFIG
 from avantsatie.report.inputs import InputError, ItemLike, load_study
 from avantsatie.report.measures import ScaleLike, measure_table
+
+if TYPE_CHECKING:  # scipy and matplotlib load only once the input is known to be good
+    from avantsatie.report.page import RenderedFigure
+    from avantsatie.report.stats import Analysis
 
 FORMATS = ("pdf", "svg")  # the vector formats of `--format` (matplotlib writes both)
 
@@ -124,9 +129,7 @@ def build_report(
     """Every output, computed in memory; InputError before anything is computed on bad input."""
     study = load_study(dirs, cat.items, questionnaires)
     # scipy and matplotlib only once the input is known to be good: bad input answers at once.
-    import matplotlib.pyplot as plt
-
-    from avantsatie.report import figures, page, tables
+    from avantsatie.report import page, tables
     from avantsatie.report.stats import analyse
 
     analysis = analyse(measure_table(study.sessions, cat.scales, cat.items, reverse), with_posthoc)
@@ -139,19 +142,34 @@ def build_report(
     }
     if with_posthoc:
         files["posthoc.csv"] = tables.posthoc_csv(analysis)
-    rendered = []
+    rendered, vectors = render_figures(analysis, figure_format)
+    files.update(vectors)
+    files["report.html"] = page.render_page(
+        study, analysis, cat.items, reverse, [str(d) for d in dirs], with_posthoc, rendered
+    )
+    return Report(files, len(study.counted), len(study.excluded))
+
+
+def render_figures(
+    analysis: Analysis, figure_format: str | None = None
+) -> tuple[list[RenderedFigure], dict[str, bytes]]:
+    """The page's figures as embedded PNGs, and (with a format) each as a vector file, named by letter."""
+    import matplotlib.pyplot as plt
+
+    from avantsatie.report import figures, page
+
+    rendered, vectors = [], {}
     for spec in page.figure_specs(analysis.table):
         fig = figures.bar_figure(analysis.table, spec.panels, spec.heading, spec.midline)
         try:
             rendered.append(page.RenderedFigure(spec, *figures.png_base64(fig)))
             if figure_format is not None:
-                files[figure_file(spec.letter, spec.name, figure_format)] = figures.vector(fig, figure_format)
+                vectors[figure_file(spec.letter, spec.name, figure_format)] = figures.vector(
+                    fig, figure_format
+                )
         finally:
             plt.close(fig)
-    files["report.html"] = page.render_page(
-        study, analysis, cat.items, reverse, [str(d) for d in dirs], with_posthoc, rendered
-    )
-    return Report(files, len(study.counted), len(study.excluded))
+    return rendered, vectors
 
 
 REPORT_FILES = frozenset(

@@ -34,7 +34,8 @@ TEXT_PT = 9.0  # the smallest text in a figure, at the size it is embedded
 TITLE_PT = 11.0
 CSS_PX_PER_IN = 96  # how large a browser shows an inch of figure at 100 % zoom
 PNG_SCALE = 2  # the PNG has twice the pixels it is shown at
-MAX_WIDTH_IN = 10.5  # the page's column (72em of 16 px) is 12 in
+MAX_WIDTH_IN = 10.5
+HEIGHT_IN = 4.0  # the page's column (72em of 16 px) is 12 in
 
 
 @dataclass(frozen=True, slots=True)
@@ -123,17 +124,18 @@ def draw_panel(ax: Axes, table: MeasureTable, panel: Panel, midline: bool) -> bo
             linewidth=0.8,
             label=LABELS[group],
         )
+        ci = [(xi, b) for xi, b in zip(xs, row, strict=True) if math.isfinite(b.mean) and b.high > b.low]
+        if ci:  # one errorbar artist per group: a figure of many measures draws in a fraction of the time
+            ax.errorbar(
+                [xi for xi, _ in ci],
+                [b.mean for _, b in ci],
+                yerr=[[b.mean - b.low for _, b in ci], [b.high - b.mean for _, b in ci]],
+                fmt="none",
+                ecolor="#222",
+                elinewidth=0.9,
+                capsize=2.5,
+            )
         for xi, b in zip(xs, row, strict=True):
-            if math.isfinite(b.mean) and b.high > b.low:
-                ax.errorbar(
-                    xi,
-                    b.mean,
-                    yerr=[[b.mean - b.low], [b.high - b.mean]],
-                    fmt="none",
-                    ecolor="#222",
-                    elinewidth=0.9,
-                    capsize=2.5,
-                )
             for end, at, marker in ((b.clipped_low, b.low, "v"), (b.clipped_high, b.high, "^")):
                 if end:
                     clipped = True
@@ -173,7 +175,7 @@ def bar_figure(table: MeasureTable, panels: Sequence[Panel], title: str, midline
     widths = [max(1, len(p.measures)) for p in panels]
     width_in = min(MAX_WIDTH_IN, 1.4 + 0.95 * sum(widths) + 0.9 * len(panels))
     fig, axes = plt.subplots(
-        1, len(panels), figsize=(width_in, 4.0), squeeze=False, gridspec_kw={"width_ratios": widths}
+        1, len(panels), figsize=(width_in, HEIGHT_IN), squeeze=False, gridspec_kw={"width_ratios": widths}
     )
     clipped = False
     for ax, panel in zip(axes[0], panels, strict=True):
@@ -193,7 +195,15 @@ def bar_figure(table: MeasureTable, panels: Sequence[Panel], title: str, midline
         title_fontsize=TEXT_PT,
     )
     fig.suptitle(title, fontsize=TITLE_PT, x=0.01, ha="left")
-    fig.tight_layout(rect=(0.0, 0.14, 1.0, 0.95), w_pad=1.2)
+    # Margins in inches, not tight_layout's extra draw: room for the y label and ticks on the left of
+    # each panel, the title above, the tick labels and the legend below.
+    fig.subplots_adjust(
+        left=0.85 / width_in,
+        right=1 - 0.15 / width_in,
+        top=1 - 0.6 / HEIGHT_IN,
+        bottom=1.15 / HEIGHT_IN,
+        wspace=0.95 * len(panels) / max(1.0, width_in - 1.0),
+    )
     return fig
 
 
