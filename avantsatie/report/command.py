@@ -39,12 +39,13 @@ Writes to OUT:
   comparisons.csv  erik-control, ebps-control, enhanced-control (erik and ebps pooled), erik-ebps:
                    student-t when both groups are normal (p > 0.05), else mann-whitney-u, two-sided
   polarity.csv     each subjective scale per group against its midpoint (one-sample t or Wilcoxon)
-  classes.csv      Strong E-D / Soft E-D / T-D / none, by the paper's definitions
+  classes.csv      Strong E-D / Soft E-D / T-D / none, by the paper's definitions (empty: no
+                   comparison of the measure could be tested)
   posthoc.csv      Kruskal–Wallis and Dunn (Holm) over erik, ebps, control (unless --no-posthoc)
   report.html      one self-contained page: the comparison table, bar charts with 95 % CIs, the
                    polarity table, the per-level table, the sessions counted and excluded
-  figure_a_scales.pdf …  with --format pdf|svg: each figure of the page as a vector file, for a paper
-                   (a, b, c: the figures shown, in order)
+  figure_*.pdf     with --format pdf (or .svg with svg): each figure of the page as a vector file
+                   for a paper, e.g. figure_a_scales.pdf (a, b, c: the figures shown, in order)
 
 OUT is written whole, or not at all: a new or empty OUT is filled; an OUT that holds an earlier
 report is refused unless --force, which replaces it whole (no file of the earlier run is left);
