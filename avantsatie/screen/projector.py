@@ -58,6 +58,7 @@ KEY_MAP: dict[int, int] = {
         ]
     )
 }
+SAVE_WAIT_S = 2.0  # at the end, the frame being written may finish this long (wall seconds)
 ROBOT_VIEW_ASPECT = 4 / 3  # width / height of the robot view beside the projector screen
 
 
@@ -152,7 +153,17 @@ class Projector:
             self._open()
             await self._loop()
         finally:
-            self._close()
+            try:
+                await self._last_save()
+            finally:
+                self._close()
+
+    async def _last_save(self) -> None:
+        """The frame being written is counted before the tally (bounded: a stuck disk is not awaited)."""
+        saving = self._saving
+        if saving is not None and not saving.done():
+            with contextlib.suppress(Exception):  # its failure is counted by _saved; a timeout leaves it
+                await asyncio.wait_for(asyncio.shield(saving), SAVE_WAIT_S)
 
     def _open(self) -> None:
         pygame.font.init()
