@@ -40,6 +40,17 @@ FAST_GAME = {
     'highest_note = "C6"': 'highest_note = "C5"',
 }
 
+# A one-part, two-note piece and a game around it of a few seconds: a day of sessions in one test.
+TINY = 'title = "Tiny"\ncomposer = "Test"\ntempo_bpm = 240\n\n[[parts]]\nnotes = ["E4", "G4"]\n'
+SHORT = {
+    'pieces = ["ode_to_joy", "gymnopedie_1"]': 'pieces = ["tiny"]',
+    "instruction_pages = 3": "instruction_pages = 1",
+    "instruction_page_s = 7.0": "instruction_page_s = 1.0",
+    "closing_s = 8.0": "closing_s = 1.0",
+    "level_transition_s = 4.0": "level_transition_s = 1.0",
+    "abandon_after_s = 120.0": "abandon_after_s = 60.0",
+}
+
 WriteConfig = Callable[..., Path]
 
 

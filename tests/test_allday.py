@@ -15,17 +15,7 @@ from pathlib import Path
 import pytest
 
 from avantsatie.game.session import read_events
-from tests.conftest import REPO, SUBPROCESS_ENV, WriteConfig
-
-TINY = 'title = "Tiny"\ncomposer = "Test"\ntempo_bpm = 240\n\n[[parts]]\nnotes = ["E4", "G4"]\n'
-SHORT = {
-    'pieces = ["ode_to_joy", "gymnopedie_1"]': 'pieces = ["tiny"]',
-    "instruction_pages = 3": "instruction_pages = 1",
-    "instruction_page_s = 7.0": "instruction_page_s = 1.0",
-    "closing_s = 8.0": "closing_s = 1.0",
-    "level_transition_s = 4.0": "level_transition_s = 1.0",
-    "abandon_after_s = 120.0": "abandon_after_s = 60.0",
-}
+from tests.conftest import REPO, SHORT, SUBPROCESS_ENV, TINY, WriteConfig
 
 
 @pytest.fixture

@@ -16,24 +16,16 @@ import pytest
 
 from avantsatie.game.measures import recount
 from avantsatie.game.session import read_events
-from tests.conftest import ADELINO_CONFIG, SUBPROCESS_ENV, WriteConfig
+from tests.conftest import ADELINO_CONFIG, SHORT, SUBPROCESS_ENV, TINY, WriteConfig
 
-TINY = 'title = "Tiny"\ncomposer = "Test"\ntempo_bpm = 240\n\n[[parts]]\nnotes = ["E4", "G4"]\n'
-SHORT = {
-    'pieces = ["ode_to_joy", "gymnopedie_1"]': 'pieces = ["tiny"]',
-    "instruction_pages = 3": "instruction_pages = 1",
-    "instruction_page_s = 7.0": "instruction_page_s = 1.0",
-    "closing_s = 8.0": "closing_s = 1.0",
-    "level_transition_s = 4.0": "level_transition_s = 1.0",
-    "abandon_after_s = 120.0": "abandon_after_s = 8.0",
-}
+SHORT_DAY = {**SHORT, "abandon_after_s = 120.0": "abandon_after_s = 8.0"}  # a leaver leaves sooner
 PROTOCOLS = {"dynamixel": None, "adelino": ADELINO_CONFIG}
 COUNTS = ("level", "wrong_hot", "wrong_cold", "wrong_total", "correct")
 
 
 def config_for(write_config: WriteConfig, protocol: str) -> Path:
     base = PROTOCOLS[protocol]
-    return write_config(replace=SHORT, scores={"tiny": TINY}, **({"base": base} if base else {}))
+    return write_config(replace=SHORT_DAY, scores={"tiny": TINY}, **({"base": base} if base else {}))
 
 
 def run(*args: str, timeout_s: float = 240) -> subprocess.CompletedProcess[str]:
