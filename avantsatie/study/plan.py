@@ -294,7 +294,7 @@ class StudyPlan:
         return row
 
     def has_unused(self) -> bool:
-        """Whether a row is left to hand out (a hint: another process may take it first; take_next decides)."""
+        """Whether a row is left to hand out (a hint: another process may take it first)."""
         return next_unused(self._reconcile(self.rows())) is not None
 
     def finish(self, participant: str, status: Status) -> None:
