@@ -121,6 +121,17 @@ class OperatorConfig(Model):
     enabled: bool = False
 
 
+class ConsoleConfig(Model):
+    """The operator's console: the installation watched and steered from a phone's browser (`run
+    --console`); off unless enabled. `disk_warn_gb`: below this much free space where the sessions are
+    written, the console warns (recordings fill a disk)."""
+
+    enabled: bool = False
+    host: str = "127.0.0.1"
+    port: Annotated[int, Field(ge=0, le=65535)] = 8766
+    disk_warn_gb: NonNegativeFloat = 5.0
+
+
 class KeyGeometry(Model):
     """Where the floor piano lies, in the robot frame (origin at the robot's base, +Y up, +Z forward)."""
 
@@ -227,7 +238,7 @@ class ExpressionsConfig(Model):
 
 
 class ErikConfig(Model):
-    """ERIK's hyperparameters (research/erik.md §1.7, §6)."""
+    """ERIK's hyperparameters (docs/erik.md: the error function, project choices)."""
 
     threshold: PositiveFloat = 0.04
     orientation_weight: NonNegativeFloat = 1.0
@@ -244,7 +255,7 @@ class ErikConfig(Model):
 
 
 class FilterConfig(Model):
-    """Per-joint motion-filter limits (Nutty Motion Filter, research/erik.md §1.8) as effective limits."""
+    """Per-joint motion-filter limits (Nutty Motion Filter, docs/erik.md) as effective limits."""
 
     velocity_deg_s: PositiveFloat = 240.0
     acceleration_deg_s2: PositiveFloat = 1500.0
@@ -285,7 +296,7 @@ class NodConfig(Model):
 
 
 class BreathingConfig(Model):
-    """Animacy (research/erik.md §6): per joint, two slow incommensurate sinusoids added to the posture."""
+    """Animacy (docs/erik.md): per joint, two slow incommensurate sinusoids added to the posture."""
 
     enabled: bool = True
     frequencies_hz: tuple[PositiveFloat, PositiveFloat] = (0.25, 0.41)
@@ -606,6 +617,7 @@ class Config(Model):
     sound: SoundConfig = SoundConfig()
     sim: SimConfig = SimConfig()
     operator: OperatorConfig = OperatorConfig()
+    console: ConsoleConfig = ConsoleConfig()
     tracking: TrackingConfig = TrackingConfig()
     source: Path = Field(default=DEFAULT_CONFIG, exclude=True)
     digest: str = Field(default="", exclude=True)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import asyncio
 import json
-import os
 import sys
 from collections.abc import AsyncIterator
 from pathlib import Path
@@ -21,39 +20,16 @@ import pytest
 from avantsatie.questionnaire import store
 from avantsatie.questionnaire.items import ITEMS
 from avantsatie.questionnaire.order import item_order
+from tests.chromium import PHONE, TABLET, assert_fits, browser, new_page, skip_without_chromium
 
 from .conftest import full_answers
 
-CHROMIUM = Path("/usr/bin/chromium")
-ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
-TABLET = {"width": 1024, "height": 768}
-PHONE = {"width": 360, "height": 640}
+__all__ = ["browser"]  # the fixture
 
-if not CHROMIUM.exists() and not os.environ.get("CI"):
-    pytest.skip(
-        f"{CHROMIUM} not installed (apt-get install -y chromium; .ci/run installs it in CI)",
-        allow_module_level=True,
-    )
+skip_without_chromium()
 
-from playwright.async_api import Browser, Page, async_playwright  # noqa: E402
+from playwright.async_api import Browser, ViewportSize  # noqa: E402
 
-# What sticks out of the viewport sideways: the page's scroll width and up to five offending elements.
-OVERFLOW_JS = """() => {
-  const width = document.documentElement.clientWidth;
-  const over = [...document.querySelectorAll('body *')].filter(e => {
-    const r = e.getBoundingClientRect();
-    return r.width > 0 && (r.right > width + 0.5 || r.left < -0.5);
-  }).map(e => e.tagName + (e.id ? '#' + e.id : '') + '.' + e.className).slice(0, 5);
-  return {scroll: document.documentElement.scrollWidth, width, over};
-}"""
 # The smallest option box on the page, in CSS pixels.
 SMALLEST_OPTION_JS = """() => {
   const boxes = [...document.querySelectorAll('label.opt span')].map(e => e.getBoundingClientRect());
@@ -90,38 +66,15 @@ async def url(session_dir: Path) -> AsyncIterator[str]:
         await proc.wait()
 
 
-@pytest.fixture
-async def browser() -> AsyncIterator[Browser]:
-    async with async_playwright() as pw:
-        chromium = await pw.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
-        try:
-            yield chromium
-        finally:
-            await chromium.close()
-
-
-async def _page(browser: Browser, viewport: dict[str, int], requests: list[str]) -> Page:
-    context = await browser.new_context(viewport=viewport, has_touch=True)
-    page = await context.new_page()
-    page.on("request", lambda request: requests.append(request.url))
-    return page
-
-
-async def _assert_fits(page: Page, shot: Path) -> None:
-    await page.screenshot(path=str(shot), full_page=True)
-    fit: dict[str, Any] = await page.evaluate(OVERFLOW_JS)
-    assert fit["scroll"] <= fit["width"] and not fit["over"], (shot.name, fit)
-
-
 async def test_answer_everything_in_the_browser(
     url: str, browser: Browser, session_dir: Path, tmp_path: Path
 ) -> None:
     origin = url.split("/?", 1)[0]
     requests: list[str] = []
-    page = await _page(browser, TABLET, requests)
+    page = await new_page(browser, TABLET, requests)
     response = await page.goto(url)
     assert response is not None and response.status == 200
-    await _assert_fits(page, tmp_path / "tablet-form.png")
+    await assert_fits(page, tmp_path / "tablet-form.png")
     assert await page.locator("fieldset.q").count() == len(ITEMS)
     shown = await page.locator("fieldset.q").evaluate_all("fs => fs.map(f => f.id.slice(2))")
     assert shown == list(item_order("P07"))
@@ -167,9 +120,9 @@ async def test_phone_fits_and_an_incomplete_form_is_refused(
     url: str, browser: Browser, session_dir: Path, tmp_path: Path
 ) -> None:
     requests: list[str] = []
-    page = await _page(browser, PHONE, requests)
+    page = await new_page(browser, PHONE, requests)
     await page.goto(url)
-    await _assert_fits(page, tmp_path / "phone-form.png")
+    await assert_fits(page, tmp_path / "phone-form.png")
     width, height = await page.evaluate(SMALLEST_OPTION_JS)
     assert width >= 24 and height >= 44, (width, height)  # WCAG 2.5.8 target size; a finger's height
 
@@ -187,4 +140,63 @@ async def test_phone_fits_and_an_incomplete_form_is_refused(
     assert not store.is_submitted(session_dir)
     assert await page.locator(f'input[name="TP1"][value="{answers["TP1"]}"]').is_checked()  # answers kept
     assert await page.locator("fieldset.missing").count() == len(skipped)
-    await _assert_fits(page, tmp_path / "phone-refused.png")
+    await assert_fits(page, tmp_path / "phone-refused.png")
+
+
+# Per IOS picture: does either circle's line (stroke included) pass through either label's box, do
+# the labels overlap, and does a label leave the picture? In the picture's own units, with the
+# browser's real font metrics (getBBox).
+IOS_LABELS_JS = """() => [...document.querySelectorAll('.ios svg')].map(svg => {
+  const circles = [...svg.querySelectorAll('circle')].map(c => ({
+    x: c.cx.baseVal.value, y: c.cy.baseVal.value, r: c.r.baseVal.value,
+    half: parseFloat(c.getAttribute('stroke-width')) / 2}));
+  const boxes = [...svg.querySelectorAll('text')].map(t => t.getBBox());
+  const vb = svg.viewBox.baseVal;
+  const crossed = [];
+  boxes.forEach((b, i) => circles.forEach((c, j) => {
+    const nx = Math.max(b.x, Math.min(c.x, b.x + b.width)), ny = Math.max(b.y, Math.min(c.y, b.y + b.height));
+    const near = Math.hypot(nx - c.x, ny - c.y);
+    const far = Math.max(...[[b.x, b.y], [b.x + b.width, b.y], [b.x, b.y + b.height],
+      [b.x + b.width, b.y + b.height]].map(([x, y]) => Math.hypot(x - c.x, y - c.y)));
+    if (near <= c.r + c.half && far >= c.r - c.half) crossed.push([i, j]);
+  }));
+  const [a, b] = boxes;
+  const overlap = a.x < b.x + b.width && b.x < a.x + a.width && a.y < b.y + b.height && b.y < a.y + a.height;
+  const outside = boxes.some(b => b.x < vb.x || b.y < vb.y || b.x + b.width > vb.x + vb.width
+    || b.y + b.height > vb.y + vb.height);
+  const shown = svg.getBoundingClientRect();
+  const label_px = Math.min(...boxes.map(b => b.height)) * shown.width / vb.width;
+  return {crossed, overlap, outside, width: shown.width, label_px};
+})"""
+# RoSAS's anchors as the page shows them: the three texts under the first attribute item, the middle
+# one's centre against the centre of option 5, and whether it is visible at all.
+ROSAS_ANCHORS_JS = """() => {
+  const fs = document.querySelector('#q-RC1');
+  const ends = [...fs.querySelectorAll('.ends span')];
+  const mid = fs.querySelector('.ends .mid').getBoundingClientRect();
+  const five = fs.querySelector('input[value="5"]').closest('label').getBoundingClientRect();
+  const style = getComputedStyle(fs.querySelector('.ends .mid'));
+  return {texts: ends.map(e => e.textContent), mid_centre: mid.left + mid.width / 2,
+          five_centre: five.left + five.width / 2, height: mid.height, visible: style.visibility,
+          px: parseFloat(style.fontSize)};
+}"""
+
+
+@pytest.mark.parametrize("viewport", [TABLET, PHONE], ids=["tablet", "phone"])
+async def test_ios_labels_clear_of_the_lines_and_rosas_neutral_visible(
+    url: str, browser: Browser, tmp_path: Path, viewport: ViewportSize
+) -> None:
+    page = await new_page(browser, viewport, [])
+    await page.goto(url)
+    await page.locator("#q-IOS").screenshot(path=str(tmp_path / f"ios-{viewport['width']}.png"))
+    pictures: list[dict[str, Any]] = await page.evaluate(IOS_LABELS_JS)
+    assert len(pictures) == 7
+    for step, picture in enumerate(pictures, start=1):
+        assert not picture["crossed"] and not picture["overlap"] and not picture["outside"], (step, picture)
+        assert picture["width"] >= 80, (step, picture)  # each picture large enough to tell apart
+        assert picture["label_px"] >= 12, (step, picture)  # the labels as large as the page's small print
+    await page.locator("#q-RC1").screenshot(path=str(tmp_path / f"rosas-{viewport['width']}.png"))
+    anchors: dict[str, Any] = await page.evaluate(ROSAS_ANCHORS_JS)
+    assert anchors["texts"] == ["1 Definitely not associated", "5 Neutral", "9 Definitely associated"]
+    assert anchors["visible"] == "visible" and anchors["height"] > 0 and anchors["px"] >= 12
+    assert abs(anchors["mid_centre"] - anchors["five_centre"]) < 2, anchors

@@ -1,8 +1,8 @@
 """Joint radians ↔ hobby-servo pulse widths for the Adelino board, and the config's cross-checks.
 
 The calibration has the author's keys (`[[servos.joints]]`: centre pulse, µs per radian on each side of the
-centre, inverted, min/max radians); the author's conversion code is not public (docs/adelino.md), so this
-is ours: an angle is first clamped to [min_rad, max_rad], then
+centre, inverted, min/max radians); the author's conversion code is not public (docs/adelino.md,
+Sources), so this is ours: an angle is first clamped to [min_rad, max_rad], then
 
     offset_us = angle × (µs/rad on the angle's side: pos for angle ≥ 0, neg below)
     pulse_us  = center_pwm + offset_us       (center_pwm − offset_us when inverted)

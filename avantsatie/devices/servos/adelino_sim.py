@@ -1,6 +1,6 @@
 """The simulated Adelino board on a pty: the real `AdelinoBoard` driver talks to it over serial.
 
-A twin of the author's firmware (docs/adelino.md), not a mock, and no kinder than the board on the day it
+A twin of the author's firmware (docs/adelino.md, Sources), not a mock, and no kinder than the board on the day it
 is plugged in. It parses frames as the sketch does (`FirmwareParser`: no acknowledgement, a bad checksum
 dropped silently, and no rewind, so a frame that lost bytes swallows the start of the next one), clamps
 every width to 500–2500 µs, echoes the commanded widths in a state frame every 20 ms, and runs the 500 ms
@@ -48,7 +48,7 @@ from avantsatie.devices.servos.pty_peer import PtyPeer
 
 logger = logging.getLogger(__name__)
 
-HK_SECONDS_PER_60_DEG = (0.21, 0.16, 0.20, 0.17, 0.09)  # J1..J5, the HK datasheets
+HK_SECONDS_PER_60_DEG = (0.21, 0.16, 0.20, 0.17, 0.09)  # J1..J5 (docs/adelino.md, Sources)
 US_PER_DEG = 2000.0 / 180.0  # a hobby servo's 500–2500 µs over 180°
 WRONG_ECHO_OFFSET_US = 37
 CLOSE_TIMEOUT_S = 1.0  # wall seconds close() waits for the board's thread to stop
