@@ -1,7 +1,7 @@
 """The simulated Adelino board on a pty: the real `AdelinoBoard` driver talks to it over serial.
 
-A twin of the author's firmware (docs/adelino.md, Sources), not a mock, and no kinder than the board on the day it
-is plugged in. It parses frames as the sketch does (`FirmwareParser`: no acknowledgement, a bad checksum
+A twin of the author's firmware (docs/adelino.md, Sources), not a mock, and no kinder than the board on
+the day it is plugged in. It parses frames as the sketch does (`FirmwareParser`: no acknowledgement, a bad checksum
 dropped silently, and no rewind, so a frame that lost bytes swallows the start of the next one), clamps
 every width to 500–2500 µs, echoes the commanded widths in a state frame every 20 ms, and runs the 500 ms
 watchdog that sends every joint to 1500 µs unless the last command disabled it. Each hobby servo slews
