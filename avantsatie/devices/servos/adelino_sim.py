@@ -1,13 +1,13 @@
 """The simulated Adelino board on a pty: the real `AdelinoBoard` driver talks to it over serial.
 
-A twin of the author's firmware (docs/adelino.md, Sources), not a mock, and no kinder than the board on
-the day it is plugged in. It parses frames as the sketch does (`FirmwareParser`: no acknowledgement, a bad checksum
-dropped silently, and no rewind, so a frame that lost bytes swallows the start of the next one), clamps
-every width to 500–2500 µs, echoes the commanded widths in a state frame every 20 ms, and runs the 500 ms
-watchdog that sends every joint to 1500 µs unless the last command disabled it. Each hobby servo slews
-towards its pulse at its datasheet speed (HK15338 0.21 s/60°, HK15298B 0.16, HK15328A 0.20, HK15138 0.17,
-HK15178 0.09), the usual 2000 µs per 180° of travel. The LED matrix keeps its 32 pixels and counts each
-`show`. First contact, as measured on the author's firmware (`[servos.adelino.sim]`, docs/adelino.md):
+A twin of the author's firmware (docs/adelino.md, Sources), not a mock, and no kinder than the board on the
+day it is plugged in. It parses frames as the sketch does (`FirmwareParser`: no acknowledgement, a bad
+checksum dropped silently, and no rewind, so a frame that lost bytes swallows the start of the next one),
+clamps every width to 500–2500 µs, echoes the commanded widths in a state frame every 20 ms, and runs the
+500 ms watchdog that sends every joint to 1500 µs unless the last command disabled it. Each hobby servo
+slews towards its pulse at its datasheet speed (HK15338 0.21 s/60°, HK15298B 0.16, HK15328A 0.20, HK15138
+0.17, HK15178 0.09), the usual 2000 µs per 180° of travel. The LED matrix keeps its 32 pixels and counts
+each `show`. First contact, as measured on the author's firmware (`[servos.adelino.sim]`, docs/adelino.md):
 
 - **Reset on open.** Opening the port resets the Uno (DTR; on the pty, the flush pyserial does at open):
   `boot_s` (1.82 s) of silence — bootloader, then the setup's LED self-test — during which every byte
