@@ -28,6 +28,7 @@ from pydantic import (
 
 from avantsatie.errors import ConfigError
 from avantsatie.notes import NoteNameError, parse_note, parse_pitch_class
+from avantsatie.robot.erik.parameters import ErikParameters
 
 # What ships inside the package (importlib.resources): the default config and the assets it names.
 PACKAGE_DATA = Path(str(importlib.resources.files("avantsatie") / "data")).resolve()
@@ -213,23 +214,6 @@ class ExpressionsConfig(Model):
     cold_deg: tuple[float, ...]
 
 
-class ErikConfig(Model):
-    """ERIK's hyperparameters (research/erik.md §1.7, §6)."""
-
-    threshold: PositiveFloat = 0.04
-    orientation_weight: NonNegativeFloat = 1.0
-    posture_weight: NonNegativeFloat = 0.2
-    max_iterations: Annotated[int, Field(ge=1, le=200)] = 16
-    max_ccd_iterations: Annotated[int, Field(ge=1, le=200)] = 10
-    ccd_precision: PositiveFloat = 1e-7
-    disturbance_deg: NonNegativeFloat = 1.15
-    error_aggravation: PositiveFloat = 1.5
-    symmetric_endpoint: bool = False
-    avoid_edges: bool = True
-    offset_trick: bool = True
-    ccd_trick: bool = True
-
-
 class FilterConfig(Model):
     """Per-joint motion-filter limits (Nutty Motion Filter, research/erik.md §1.8) as effective limits."""
 
@@ -291,7 +275,7 @@ class RobotConfig(Model):
     joints: tuple[JointConfig, ...]
     rest_deg: tuple[float, ...]
     expressions: ExpressionsConfig
-    erik: ErikConfig = ErikConfig()
+    erik: ErikParameters = ErikParameters()  # `[robot.erik]`: the solver's own parameter list
     filter: FilterConfig = FilterConfig()
     gaze: GazeConfig = GazeConfig()
     nod: NodConfig = NodConfig()

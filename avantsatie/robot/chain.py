@@ -20,13 +20,16 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
-from avantsatie.config import RobotConfig
 from avantsatie.robot import rotations as rot
 from avantsatie.robot.rotations import Quat, Vec3
+
+if TYPE_CHECKING:
+    from avantsatie.config import RobotConfig
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -85,7 +88,7 @@ class Joint:
         limits = []
         for bound, value in (("min_rad", self.min_rad), ("max_rad", self.max_rad)):
             try:
-                number = float(value)  # type: ignore[arg-type]
+                number = float(value)
             except (TypeError, ValueError):
                 number = math.nan
             if isinstance(value, bool) or not math.isfinite(number):

@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from pydantic import ValidationError
 
 from avantsatie.config import load_config
-from avantsatie.robot import Chain, Erik, Joint, Solution
+from avantsatie.robot import Chain, Erik, ErikParameters, Joint, Solution
 from avantsatie.robot import rotations as rot
 
 HALF_PI = math.pi / 2
@@ -79,9 +80,9 @@ def test_fk_ik_round_trip_on_random_chains(chain: Chain, data: st.DataObject, qu
     pose = chain.forward(truth)
     target = pose.effector_rotation if quat else pose.effector_direction
     erik = Erik(chain)
-    assume(erik.evaluate(truth, posture, target)[2] <= erik.threshold / 2)
+    assume(erik.evaluate(truth, posture, target)[2] <= erik.parameters.threshold / 2)
     solution = erik.solve(posture, target)
-    assert solution.error <= erik.threshold, solution
+    assert solution.error <= erik.parameters.threshold, solution
     assert chain.within_limits(solution.angles_rad)
     assert solution.error == pytest.approx(erik.evaluate(solution.angles_rad, posture, target)[2])
 
@@ -172,11 +173,7 @@ def test_a_target_the_chain_cannot_face_returns_the_best_solution_it_found() -> 
     solution = erik.solve(posture, down)
     assert not solution.converged and solution.iterations >= 2
     assert chain.within_limits(solution.angles_rad)
-    # Ξ_AvoidEdges keeps joints δ off their limits: the best is sought over the same range
-    usable = [
-        np.linspace(j.min_rad + erik.disturbance_rad, j.max_rad - erik.disturbance_rad, 181)
-        for j in chain.joints
-    ]
+    usable = [np.linspace(j.min_rad, j.max_rad, 181) for j in chain.joints]
     best = min(erik.evaluate(np.array(a), posture, down)[2] for a in itertools.product(*usable))
     assert solution.error <= best + 1e-3
     assert angle_deg(chain.forward(solution.angles_rad).effector_direction, np.array(down)) < 92.0
@@ -203,7 +200,7 @@ def test_errors_follow_the_papers_definitions() -> None:
     )
     # combined = w_O·orientation + w_P·posture
     o, p, c = erik.evaluate(bent, posture, (0.0, 1.0, 1.0))
-    assert c == pytest.approx(erik.orientation_weight * o + erik.posture_weight * p)
+    assert c == pytest.approx(erik.parameters.orientation_weight * o + erik.parameters.posture_weight * p)
 
 
 def test_a_direction_target_leaves_the_roll_to_the_posture() -> None:
@@ -265,7 +262,8 @@ def test_bad_input_is_refused_with_a_clear_error(posture: object, target: object
         {"threshold": 0.0},
         {"threshold": math.nan},
         {"posture_weight": -1.0},
-        {"max_iterations": 0},
+        {"max_ccd_iterations": 0},
+        {"max_ccd_iterations": 2.5},
         {"ccd_precision": -1},
     ],
 )
@@ -277,10 +275,8 @@ def test_bad_hyperparameters_are_refused(kwargs: dict[str, float]) -> None:
 def test_from_config_takes_the_configured_hyperparameters() -> None:
     config = load_config()
     erik = Erik.from_config(Chain.from_config(config.robot), config.robot.erik)
-    assert erik.threshold == config.robot.erik.threshold
-    assert (erik.orientation_weight, erik.posture_weight) == (1.0, 0.2)
-    assert erik.disturbance_rad == pytest.approx(math.radians(config.robot.erik.disturbance_deg))
-    assert erik.symmetric_endpoint is config.robot.erik.symmetric_endpoint
+    assert erik.parameters == config.robot.erik  # one list of parameters: [robot.erik] is ErikParameters
+    assert (erik.parameters.orientation_weight, erik.parameters.posture_weight) == (1.0, 0.2)
 
 
 # ------------------------------------------------------------------ full orientations: the polish
@@ -422,10 +418,10 @@ def test_the_literal_alg6_metric_drops_a_zero_length_link_and_otherwise_agrees()
 def test_hyperparameters_are_read_only() -> None:
     erik = Erik(skeleton_c(), threshold=0.05)
     with pytest.raises(AttributeError):
-        erik.threshold = 0.1  # type: ignore[misc]
-    with pytest.raises(AttributeError):
-        erik.parameters.avoid_edges = False  # type: ignore[misc]
-    assert erik.threshold == 0.05 and erik.parameters.threshold == 0.05
+        erik.parameters = ErikParameters()  # type: ignore[misc]
+    with pytest.raises(ValidationError):
+        erik.parameters.polish = False
+    assert erik.parameters.threshold == 0.05
 
 
 def test_an_unknown_hyperparameter_is_refused() -> None:
