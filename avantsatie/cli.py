@@ -242,6 +242,10 @@ def build_parser() -> argparse.ArgumentParser:
     from avantsatie.devices.servos.adelino_calibrate import add_servos_parser
 
     add_servos_parser(sub, _add_config)
+
+    from avantsatie.robot.urdf import add_parser as add_robot
+
+    add_robot(sub, _add_config)
     return parser
 
 
@@ -509,6 +513,17 @@ def cmd_sessions(args: argparse.Namespace) -> int:
     return run_sessions(args)
 
 
+def cmd_robot(args: argparse.Namespace) -> int:
+    from avantsatie.robot.urdf import write_urdf
+
+    try:
+        config = load_config(_config_path(args.config))
+    except ConfigError as err:
+        return _report(err)
+    print(f"URDF written to {write_urdf(config, args.out)}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
@@ -529,5 +544,6 @@ def main(argv: list[str] | None = None) -> int:
         "servos": cmd_servos,
         "study": cmd_study,
         "sessions": cmd_sessions,
+        "robot": cmd_robot,
     }
     return handlers[args.command](args)

@@ -1,14 +1,15 @@
 """ERIK evaluation: the paper's protocol on skeleton C, Adelino's game set, least-possible oracles, ikpy.
 
-Run: `.venv/bin/python benchmarks/erik_eval.py [--quick] [--pairs N] [--ikpy-pairs M] [--oracle-pairs K]`
-(part of `make bench`; `--quick` is a small run for iterating, its figures are not the README's).
+Run: `.venv/bin/python benchmarks/erik_eval.py [--quick | --full] [--ablate] [--pairs N] [--ikpy-pairs M]
+[--oracle-pairs K]` (part of `make bench`). The default takes a few minutes; `--full` gives the README's
+figures; `--ablate` prints only the ablation table (each phase off in turn, on the four sets).
 
-The solver (`avantsatie/robot/erik.py`) is an ERIK-style shape-aware descent with ERIK's error
-function, joint limit model and tricks, not the paper's Alg. 3; a full orientation first gets the
+The solver (`avantsatie/robot/erik/`) is an ERIK-style shape-aware descent with ERIK's error
+function, joint limit model and CCD trick, not the paper's Alg. 3; a full orientation first gets the
 slide (the posture and its mirror image landed on the orientation, the better one polished along the
-self-motion). See its docstring.
+self-motion). See docs/robot.md.
 
-Skeleton C (research/erik.md §2: 5 DoF Y-X-X-Z-Y, ±π/2, lengths 10/30/30/0/40 from its DH table, here
+Skeleton C (the paper's Table 5–6: 5 DoF Y-X-X-Z-Y, ±π/2, lengths 10/30/30/0/40 from its DH table, here
 in centimetres): postures sweep the three non-twister joints over ±90° in 15° steps (13³ = 2197; the
 paper does not say its step, it had 3789), targets are every Y·X·Z yaw/pitch/roll combination on an
 18° grid over [−π, π) (8000, upside-down and axis-aligned ones included), and a deterministic
@@ -126,7 +127,7 @@ def gap_deg(erik: Erik, angles: np.ndarray, target: np.ndarray) -> float:
         return direction_error_deg(erik.chain, angles, aim_of(erik.chain, target))
     effector = tuple(erik.chain.forward(angles).effector_rotation)
     wanted = [tuple(target)]
-    if erik.symmetric_endpoint:
+    if erik.parameters.symmetric_endpoint:
         wanted.append(rot.qmul(wanted[0], rot.qaxis_angle(erik.chain.joints[-1].pointing, math.pi)))
     return math.degrees(min(rot.qangle(q, effector) for q in wanted))
 
@@ -269,7 +270,7 @@ def posture_oracle(erik: Erik, postures: np.ndarray, targets: np.ndarray) -> tup
     """
     grid = np.radians(np.arange(-90.0, 90.01, 1.0))
     g1, g2 = np.meshgrid(grid, grid, indexing="ij")
-    weights = np.array([erik.error_aggravation**i for i in (1, 2, 3)])
+    weights = np.array([erik.parameters.error_aggravation**i for i in (1, 2, 3)])
     weights /= weights.sum()
     half = math.pi / 2 + 1e-12
     out = np.empty((2, len(postures)))
@@ -338,7 +339,7 @@ def slsqp_oracle(erik: Erik, posture: np.ndarray, target: np.ndarray, gap_limit_
     tip = chain.joints[-1].pointing
     if len(target) == 4:
         wanted: list[Quat | None] = [tuple(target)]  # type: ignore[list-item]
-        if erik.symmetric_endpoint:
+        if erik.parameters.symmetric_endpoint:
             wanted.append(rot.qmul(tuple(target), rot.qaxis_angle(tip, math.pi)))  # type: ignore[arg-type]
         floor = math.cos(math.radians(gap_limit_deg) / 2) ** 2
     else:
@@ -392,6 +393,71 @@ def game_set(passes: int) -> tuple[Erik, np.ndarray, list[np.ndarray], int]:
             postures.append(expressions[expression])
             targets.append(point - eye)
     return erik, np.array(postures), targets, passes
+
+
+def random_set(
+    chain: Chain, count: int, *, full: bool, seed: int = SEED
+) -> tuple[np.ndarray, list[np.ndarray]]:
+    """An independent set the solver was not tuned on: random Adelino-like postures and targets.
+
+    Postures: every joint uniform over ±60° (inside Adelino's ±90°, where expressive postures live).
+    Targets: directions with an azimuth uniform over ±80° and an elevation over −30°…+40° (the front
+    half-space a face or a key can be in); for `full`, each with a roll uniform over the whole turn.
+    """
+    rng = np.random.default_rng(seed + (1 if full else 0))
+    limit = np.radians(60.0)
+    postures = np.clip(rng.uniform(-limit, limit, (count, len(chain))), chain.min_rad, chain.max_rad)
+    targets: list[np.ndarray] = []
+    for azimuth, elevation, roll in zip(
+        rng.uniform(-math.radians(80), math.radians(80), count),
+        rng.uniform(-math.radians(30), math.radians(40), count),
+        rng.uniform(-math.pi, math.pi, count),
+        strict=True,
+    ):
+        direction = (
+            math.sin(azimuth) * math.cos(elevation),
+            math.sin(elevation),
+            math.cos(azimuth) * math.cos(elevation),
+        )
+        if full:
+            frame = rot.qmul(rot.qfrom_to(rot.Y_AXIS, direction), rot.qaxis_angle(rot.Y_AXIS, roll))
+            targets.append(np.array(frame))
+        else:
+            targets.append(np.array(direction))
+    return postures, targets
+
+
+# each phase off in turn: the `ErikParameters` switch that turns it off
+ABLATIONS: tuple[tuple[str, dict[str, bool]], ...] = (
+    ("all phases", {}),
+    ("no shape-aware descent (BWCD alone)", {"shape_aware": False}),
+    ("no slide + polish", {"polish": False}),
+    ("no CCD trick", {"ccd_trick": False}),
+)
+
+
+def with_parameters(erik: Erik, **changes: bool) -> Erik:
+    """The same solver with some parameters changed."""
+    return Erik(erik.chain, **{**dict(erik.parameters), **changes})
+
+
+def print_ablation(sets: list[tuple[str, Erik, np.ndarray, list[np.ndarray]]]) -> None:
+    """Each phase off in turn on each set: posture ε, orientation ε, p95 aim gap (°), median ms."""
+    header = "| phases | " + " | ".join(label for label, *_ in sets) + " |"
+    print(header)
+    print("|" + "---|" * (header.count("|") - 1))
+    for name, changes in ABLATIONS:
+        cells = []
+        for label, erik, postures, targets in sets:
+            run = run_erik(label, with_parameters(erik, **changes), postures, targets)
+            assert run.gap_deg is not None
+            cells.append(
+                f"{run.posture.mean():.4f} / {run.orientation.mean():.5f}"
+                f" / {np.percentile(run.gap_deg, 95):.2f}°"
+                f" / {np.median(run.time_ms):.2f} ms"
+                + (f" ({run.violations} violations)" if run.violations else "")
+            )
+        print(f"| {name} | " + " | ".join(cells) + " |")
 
 
 def stat(values: np.ndarray) -> str:
@@ -481,21 +547,35 @@ def shuffled(count: int, seed: int = SEED) -> np.ndarray:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="a small run for iterating (not the README's)")
-    parser.add_argument("--pairs", type=int, help="skeleton C pairs (default 20000; --quick 1500)")
-    parser.add_argument("--ikpy-pairs", type=int, help="of which ikpy also solves (default 400; --quick 100)")
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0],
+        epilog="The default run takes a few minutes; --full gives the README's figures (about half an hour).",
+    )
+    size = parser.add_mutually_exclusive_group()
+    size.add_argument("--quick", action="store_true", help="a small run for iterating (a minute)")
+    size.add_argument("--full", action="store_true", help="the README's run (the sizes below in brackets)")
     parser.add_argument(
-        "--game-passes", type=int, help="timing passes over the game set (default 10; --quick 2)"
+        "--ablate", action="store_true", help="only the ablation table: each phase off in turn"
+    )
+    parser.add_argument("--pairs", type=int, help="skeleton C pairs (default 3000 [20000]; --quick 1000)")
+    parser.add_argument(
+        "--ikpy-pairs", type=int, help="of which ikpy also solves (default 100 [400]; --quick 50)"
     )
     parser.add_argument(
-        "--oracle-pairs", type=int, help="pairs per SLSQP-oracle set (default 200; --quick 30)"
+        "--game-passes", type=int, help="timing passes over the game set (default 3 [10]; --quick 1)"
+    )
+    parser.add_argument(
+        "--oracle-pairs", type=int, help="pairs per SLSQP-oracle set (default 40 [200]; --quick 15)"
     )
     args = parser.parse_args(argv)
-    pairs = args.pairs or (1500 if args.quick else 20_000)
-    m = args.ikpy_pairs or (100 if args.quick else 400)
-    game_passes = args.game_passes or (2 if args.quick else 10)
-    k = args.oracle_pairs or (30 if args.quick else 200)
+
+    def sized(given: int | None, default: int, full: int, quick: int) -> int:
+        return given or (full if args.full else quick if args.quick else default)
+
+    pairs = sized(args.pairs, 3000, 20_000, 1000)
+    m = sized(args.ikpy_pairs, 100, 400, 50)
+    game_passes = sized(args.game_passes, 3, 10, 1)
+    k = sized(args.oracle_pairs, 40, 200, 15)
     progress: Callable[[str], None] = lambda what: print(f"… {what}", file=sys.stderr, flush=True)  # noqa: E731
 
     started = time.perf_counter()
@@ -504,6 +584,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     postures, targets = paper_pairs(pairs)
     symmetric = Erik(chain, symmetric_endpoint=True)
     plain = Erik(chain)
+    if args.ablate:
+        progress(f"ablation: {len(ABLATIONS)} variants on four sets ({pairs} skeleton-C pairs, the game set)")
+        erik, game_postures, game_targets, _ = game_set(1)
+        print(f"\nERIK ablation (load average {load:.2f} on {os.cpu_count()} cores at the start); each cell:")
+        print("posture ε / orientation ε / p95 aim gap / median ms\n")
+        print_ablation(
+            [
+                ("C, direction", symmetric, postures, [aim_of(chain, t) for t in targets]),
+                ("C, full orientation", symmetric, postures, list(targets)),
+                ("Adelino game set, direction", erik, game_postures, game_targets),
+                ("Adelino game set, full orientation", erik, game_postures, rolled(game_targets)),
+            ]
+        )
+        print(f"\n(ran in {time.perf_counter() - started:.0f} s)")
+        return 0
     progress(f"skeleton C, {pairs} pairs, symmetric head")
     c_sym = run_erik("C, ERIK, symmetric head", symmetric, postures, list(targets))
     progress("skeleton C, head one way up")
@@ -529,6 +624,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         oracle_row("C, full orientation", symmetric, postures[:k], list(targets[:k])),
         oracle_row("Adelino, direction", erik, game_postures[pick], [game_targets[i] for i in pick]),
         oracle_row("Adelino, full orientation", erik, game_postures[pick], [game_quats[i] for i in pick]),
+        oracle_row("Adelino, random, direction", erik, *random_set(erik.chain, k, full=False)),
+        oracle_row("Adelino, random, full orientation", erik, *random_set(erik.chain, k, full=True)),
     ]
 
     print(f"\nERIK evaluation (load average {load:.2f} on {os.cpu_count()} cores at the start)\n")
@@ -562,7 +659,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     violations = sum(r.violations for r in (c_sym, c_plain, g_erik, q_erik)) + sum(
         r.erik.violations for r in oracle_rows
     )
-    print("\nGoals (issues 3 and 13):")
+    print("\nGoals (issues 3, 13 and 19):")
     goals = [
         check(
             "mean orientation ε ≤ 0.0058 on C",
@@ -579,6 +676,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             "posture ε ≤ 1.3× the SLSQP oracle, both target kinds, C and Adelino",
             all(r.ratio <= 1.3 for r in oracle_rows),
             ", ".join(f"{r.label} {r.ratio:.2f}×" for r in oracle_rows),
+        ),
+        check(
+            "posture ε ≤ 1.15× the SLSQP oracle on the random (independent) sets, both target kinds",
+            all(r.ratio <= 1.15 for r in oracle_rows if "random" in r.label),
+            ", ".join(f"{r.label} {r.ratio:.2f}×" for r in oracle_rows if "random" in r.label),
         ),
         check("zero limit violations", violations == 0, f"{violations}"),
         check(

@@ -2,9 +2,9 @@
 
 Each joint turns about its `axis` (in its own local frame); `segment_m` is the offset from the joint
 to the next one (the last: to the end effector, the face), also in the joint's local frame, which is
-its parent's frame after the parent's rotation. ERIK's convention (research/erik.md §1.1) puts the
+its parent's frame after the parent's rotation. ERIK's convention (docs/robot.md) puts the
 segment along local +Y, but any offset works. The base frame is the robot frame: +Y up, +Z forward
-(DESIGN.md §4). Quaternions are (w, x, y, z).
+(docs/robot.md, "Frames"). Quaternions are (w, x, y, z).
 
 A joint's *pointing axis* is its unit segment (local +Y for a zero-length segment, as in ERIK's
 d = Ω·Ŷ), or `pointing_axis` when given: a real robot's brackets put the next pivot a centimetre or
@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -149,9 +150,9 @@ class Pose:
 
 
 class Chain:
-    """A serial chain of revolute joints rooted at the robot frame's origin."""
+    """A serial chain of revolute joints; the first sits at `origin_m` (default: the robot frame's origin)."""
 
-    def __init__(self, joints: Sequence[Joint]) -> None:
+    def __init__(self, joints: Sequence[Joint], origin_m: Vec3 = (0.0, 0.0, 0.0)) -> None:
         joints = tuple(joints)
         if not joints:
             raise ValueError("a chain needs at least one joint (got none)")
@@ -159,6 +160,7 @@ class Chain:
             if not isinstance(joint, Joint):
                 raise ValueError(f"joints[{index}] is {type(joint).__name__} (expected a Joint)")
         self.joints: tuple[Joint, ...] = joints
+        self.origin_m: Vec3 = _vec3(origin_m, "origin_m")
         self.min_rad: FloatArray = np.array([j.min_rad for j in joints])
         self.max_rad: FloatArray = np.array([j.max_rad for j in joints])
         self.min_rad.flags.writeable = False
@@ -183,11 +185,25 @@ class Chain:
             ]
         )
 
+    @classmethod
+    def from_urdf(cls, path: str | Path, base_link: str, tip_link: str) -> Chain:
+        """The serial chain from `base_link` to `tip_link` of a URDF file (revolute and continuous joints,
+        fixed ones folded in; the last segment is the offset to `tip_link`). Needs the `urdf` extra.
+
+        Raises:
+            ConfigError: one line `FILE: joint 'x': problem (expected …)` for a URDF that does not
+                give such a chain (avantsatie/robot/urdf.py lists the cases).
+        """
+        from avantsatie.robot.urdf import chain_from_urdf
+
+        return chain_from_urdf(path, base_link, tip_link)
+
     def __len__(self) -> int:
         return len(self.joints)
 
     def __repr__(self) -> str:
-        return f"Chain({list(self.joints)!r})"
+        origin = f", origin_m={self.origin_m!r}" if any(self.origin_m) else ""
+        return f"Chain({list(self.joints)!r}{origin})"
 
     @property
     def reach_m(self) -> float:
@@ -215,7 +231,7 @@ class Chain:
     def tip_position_of(self, angles: Sequence[float]) -> Vec3:
         """The end effector's position (plain floats, no validation): `forward(angles).positions_m[-1]`,
         the same floats, without the arrays (the controller's face position, every tick)."""
-        x, y, z = 0.0, 0.0, 0.0
+        x, y, z = self.origin_m
         for frame, segment in zip(self.world_rotations(angles), self._segments, strict=True):
             dx, dy, dz = rot.qrotate(frame, segment)
             x, y, z = x + dx, y + dy, z + dz
@@ -230,7 +246,7 @@ class Chain:
             ValueError: `angles_rad` does not hold one finite angle per joint.
         """
         frames = self.world_rotations(angles_array(angles_rad, len(self.joints)).tolist())
-        positions = [(0.0, 0.0, 0.0)]
+        positions = [self.origin_m]
         for joint, frame in zip(self.joints, frames, strict=True):
             positions.append(rot.add(positions[-1], rot.qrotate(frame, joint.segment_m)))
         effector = rot.qnormalize(frames[-1])
