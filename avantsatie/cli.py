@@ -514,9 +514,13 @@ def cmd_sessions(args: argparse.Namespace) -> int:
 
 
 def cmd_robot(args: argparse.Namespace) -> int:
-    from avantsatie.robot.urdf import write_urdf
+    from avantsatie.robot import Chain
+    from avantsatie.robot.urdf import joints_toml, write_urdf
 
     try:
+        if args.robot_command == "joints":
+            print(joints_toml(Chain.from_urdf(args.urdf, args.base_link, args.tip_link)), end="")
+            return 0
         config = load_config(_config_path(args.config))
     except ConfigError as err:
         return _report(err)

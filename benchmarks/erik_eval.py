@@ -433,6 +433,7 @@ ABLATIONS: tuple[tuple[str, dict[str, bool]], ...] = (
     ("no shape-aware descent (BWCD alone)", {"shape_aware": False}),
     ("no slide + polish", {"polish": False}),
     ("no CCD trick", {"ccd_trick": False}),
+    ("no other branches (direction targets)", {"branches": False}),
 )
 
 
@@ -587,6 +588,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.ablate:
         progress(f"ablation: {len(ABLATIONS)} variants on four sets ({pairs} skeleton-C pairs, the game set)")
         erik, game_postures, game_targets, _ = game_set(1)
+        erik = Erik(erik.chain)  # the library's defaults: every phase on
         print(f"\nERIK ablation (load average {load:.2f} on {os.cpu_count()} cores at the start); each cell:")
         print("posture ε / orientation ε / p95 aim gap / median ms\n")
         print_ablation(
@@ -618,14 +620,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     q_erik = run_erik("Adelino game set, full orientations", erik, game_postures, game_quats)
     progress(f"SLSQP oracle sets, {k} pairs each")
     directions = [aim_of(chain, t) for t in targets[:k]]
+    library = Erik(erik.chain)
     pick = shuffled(len(game_postures))[:k]
     oracle_rows = [
         oracle_row("C, direction", symmetric, postures[:k], directions),
         oracle_row("C, full orientation", symmetric, postures[:k], list(targets[:k])),
         oracle_row("Adelino, direction", erik, game_postures[pick], [game_targets[i] for i in pick]),
         oracle_row("Adelino, full orientation", erik, game_postures[pick], [game_quats[i] for i in pick]),
-        oracle_row("Adelino, random, direction", erik, *random_set(erik.chain, k, full=False)),
-        oracle_row("Adelino, random, full orientation", erik, *random_set(erik.chain, k, full=True)),
+        # the library's defaults (`Erik(chain)`: the game's config turns `branches` off, for continuity)
+        oracle_row("Adelino, random, direction", library, *random_set(erik.chain, k, full=False)),
+        oracle_row("Adelino, random, full orientation", library, *random_set(erik.chain, k, full=True)),
     ]
 
     print(f"\nERIK evaluation (load average {load:.2f} on {os.cpu_count()} cores at the start)\n")

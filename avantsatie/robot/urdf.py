@@ -301,6 +301,17 @@ def add_parser(
     urdf = actions.add_parser("urdf", help="write the configured robot as a URDF file")
     add_config(urdf)
     urdf.add_argument("--out", type=Path, required=True, metavar="FILE", help="the URDF file to write")
+    joints = actions.add_parser(
+        "joints",
+        help="read a URDF's chain and print it as [[robot.joints]] tables for config.toml",
+        description="Read the serial chain from BASE to TIP of a URDF file (revolute and continuous joints;\n"
+        "fixed ones folded into the offsets) and print it as config.toml's [[robot.joints]] tables, the\n"
+        "chain ERIK would solve. A bad file: one line `FILE: joint 'x': problem (expected ...)`, exit 2.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    joints.add_argument("urdf", type=Path, metavar="FILE", help="the URDF file to read")
+    joints.add_argument("--base-link", required=True, metavar="BASE", help="the link the chain starts at")
+    joints.add_argument("--tip-link", required=True, metavar="TIP", help="the link it ends at (the face)")
 
 
 def write_urdf(config: Config, out: Path) -> Path:
@@ -308,3 +319,27 @@ def write_urdf(config: Config, out: Path) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(urdf_text(config), encoding="utf-8")
     return out
+
+
+def joints_toml(chain: Chain) -> str:
+    """`chain` as config.toml's `[[robot.joints]]` tables (degrees), one per joint."""
+    tables = []
+    for joint in chain.joints:
+        tables.append(
+            "\n".join(
+                [
+                    "[[robot.joints]]",
+                    f"name = {joint.name!r}",
+                    f"axis = [{', '.join(f'{c:.9g}' for c in joint.axis)}]",
+                    f"segment_m = [{', '.join(f'{c:.9g}' for c in joint.segment_m)}]",
+                    f"min_deg = {math.degrees(joint.min_rad):.9g}",
+                    f"max_deg = {math.degrees(joint.max_rad):.9g}",
+                ]
+            )
+        )
+    origin = (
+        f"# the first joint sits at {list(chain.origin_m)} m from the base link\n"
+        if any(chain.origin_m)
+        else ""
+    )
+    return origin + "\n\n".join(tables) + "\n"

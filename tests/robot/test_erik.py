@@ -427,3 +427,47 @@ def test_hyperparameters_are_read_only() -> None:
 def test_an_unknown_hyperparameter_is_refused() -> None:
     with pytest.raises(ValueError, match="unknown hyperparameter 'treshold'"):
         Erik(skeleton_c(), treshold=0.05)
+
+
+# ------------------------------------------------------------------- direction targets: branches
+
+
+def random_adelino_pairs(count: int, seed: int) -> tuple[Chain, np.ndarray, list[np.ndarray]]:
+    """Random Adelino-like postures (±60°) and directions over the front half-space, not the game's."""
+    chain = Chain.from_config(load_config().robot)
+    rng = np.random.default_rng(seed)
+    postures = rng.uniform(-math.radians(60), math.radians(60), (count, len(chain)))
+    directions = []
+    for azimuth, elevation in zip(rng.uniform(-1.4, 1.4, count), rng.uniform(-0.5, 0.7, count), strict=True):
+        directions.append(
+            np.array(
+                [
+                    math.sin(azimuth) * math.cos(elevation),
+                    math.sin(elevation),
+                    math.cos(azimuth) * math.cos(elevation),
+                ]
+            )
+        )
+    return chain, postures, directions
+
+
+def test_the_other_branches_never_cost_posture_and_often_save_much() -> None:
+    """A swing joint bent the other way keeps its bend: the search from those starts is free to try,
+    and on postures the game never uses it finds far less posture change (the benchmark: 1.45× the
+    least possible without it, 1.13× with it, on random sets)."""
+    chain, postures, directions = random_adelino_pairs(30, seed=19)
+    with_branches, without = Erik(chain), Erik(chain, branches=False)
+    gains = []
+    for posture, direction in zip(postures, directions, strict=True):
+        a, b = with_branches.solve(posture, direction), without.solve(posture, direction)
+        assert a.error <= b.error + 1e-12 and chain.within_limits(a.angles_rad)
+        assert angle_deg(chain.forward(a.angles_rad).effector_direction, direction) <= 0.5
+        gains.append(b.posture_error - a.posture_error)
+    assert np.mean(gains) > 0.01 and max(gains) > 0.1
+
+
+def test_the_games_config_keeps_to_the_postures_branch() -> None:
+    """The game's gaze follows a moving target: its config turns the branch search off (continuity)."""
+    config = load_config()
+    assert config.robot.erik.branches is False
+    assert Erik.from_config(Chain.from_config(config.robot), config.robot.erik).parameters.branches is False

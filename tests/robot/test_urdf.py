@@ -228,3 +228,27 @@ def test_robot_urdf_with_a_bad_config_exits_2_with_one_line(
 
 def test_urdf_text_names_the_config(exported: Path) -> None:
     assert exported.read_text() == urdf_text(CONFIG)
+
+
+def test_robot_joints_prints_config_tables_and_a_bad_urdf_exits_2(
+    arm: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import tomllib
+
+    from avantsatie.config import JointConfig
+
+    assert main(["robot", "joints", str(arm), "--base-link", "world", "--tip-link", "tool"]) == 0
+    tables = tomllib.loads(capsys.readouterr().out)["robot"]["joints"]
+    chain = Chain.from_urdf(arm, base_link="world", tip_link="tool")
+    for table, joint in zip(tables, chain.joints, strict=True):
+        parsed = JointConfig(**table)
+        assert parsed.name == joint.name and np.allclose(parsed.axis, joint.axis, atol=1e-8)
+        assert parsed.min_rad == pytest.approx(joint.min_rad) and parsed.max_rad == pytest.approx(
+            joint.max_rad
+        )
+    bad = tmp_path / "bad.urdf"
+    bad.write_text(BAD["prismatic"][0])
+    assert main(["robot", "joints", str(bad), "--base-link", "world", "--tip-link", "tool"]) == EXIT_CONFIG
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1
+    assert captured.err.startswith(f"{bad}: joint 'elbow': a prismatic joint")

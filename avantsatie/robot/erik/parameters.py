@@ -28,6 +28,8 @@ class ErikParameters(BaseModel):
     shape_aware: the warp and the settle take the joint buying the most aim per posture error first
         (off: the paper's BWCD alone, root to tip).
     polish: for a quaternion target, the slide and the polish along the self-motion (off: the search alone).
+    branches: for a direction target whose answer changes the posture by more than 0.02, the search
+        again from the posture with its swing joints bent the other way (the same bends, other aims).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -42,6 +44,7 @@ class ErikParameters(BaseModel):
     ccd_trick: bool = True
     shape_aware: bool = True
     polish: bool = True
+    branches: bool = True
 
     @classmethod
     def of(cls, **values: object) -> ErikParameters:

@@ -13,8 +13,9 @@ the solution and the zero pose and, when the aim itself was missed, from a dozen
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 from avantsatie.robot import rotations as rot
 from avantsatie.robot.erik.aim import AimError, Move
@@ -30,6 +31,8 @@ _CCD_STALL_GAIN = 1e-3  # CCD stops when a sweep gains less than this share of t
 _MISSED_AIM_SHARE = 0.5  # the aim counts as missed above this share of Threshold_ε: spread seeds too
 _DESCENT_STEPS_PER_JOINT = 4  # the descent's step budget
 _DESCENT_TOLERANCE_FACTOR = 2.0  # the descent stops at this many times CCDPrecision's aim angle
+_BRANCH_POSTURE = 0.02  # a direction answer changing the posture more than this: the other branches too
+_ALL_BRANCHES_UP_TO = 4  # swing joints up to which every subset is mirrored (beyond: one at a time, all)
 
 
 class Search(Limits):
@@ -52,6 +55,30 @@ class Search(Limits):
         for seed in self._seeds(solution) if missed else (solution, self._zero):
             if consider(self._ccd(seed, goal, sweeps)):
                 return
+
+    def _branches(self, posture: list[float], goal: Goal, consider: Callable[[list[float]], bool]) -> None:
+        """The search again from the posture's other branches (a direction target's search is local).
+
+        A swing joint's bend cosine is γ + ρ cos(θ − φ): bending it the other way (2φ − θ) keeps
+        the posture error, but aims elsewhere; the search settles on the branch its start is on.
+        """
+        for start in self._branch_starts(posture):
+            self._search(start, goal, consider)
+
+    def _branch_starts(self, posture: list[float]) -> Iterator[list[float]]:
+        """The posture with subsets of its swing joints bent the other way (every subset, for a few)."""
+        bending = [k for k, *_ in self._bend_terms]
+        if len(bending) <= _ALL_BRANCHES_UP_TO:
+            subsets = [s for s in itertools.product((False, True), repeat=len(bending)) if any(s)]
+        else:
+            subsets = [tuple(i == j for i in range(len(bending))) for j in range(len(bending))]
+            subsets.append((True,) * len(bending))
+        for subset in subsets:
+            start = list(posture)
+            for k, flip in zip(bending, subset, strict=True):
+                if flip:
+                    start[k] = 2.0 * self._bend_phase[k] - start[k]
+            yield start
 
     def _warp(self, posture: list[float], goal: Goal) -> list[float]:
         """BWCD_Posture (shape-aware): aim the posture along the target, limits ignored; fold twisters."""

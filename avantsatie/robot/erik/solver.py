@@ -16,7 +16,7 @@ import numpy as np
 from avantsatie.robot.chain import Chain, angles_array
 from avantsatie.robot.erik.model import Goal
 from avantsatie.robot.erik.parameters import ErikParameters, Solution
-from avantsatie.robot.erik.search import Search
+from avantsatie.robot.erik.search import _BRANCH_POSTURE, Search
 from avantsatie.robot.erik.slide import Slide
 
 logger = logging.getLogger("avantsatie.robot.erik")
@@ -128,6 +128,8 @@ class Erik(Search, Slide):
         slid = self._slide(posture, goal) if full_orientation else None
         if slid is None or not offer(*slid):
             self._search(posture, goal, consider)
+            if goal.quat is None and p.branches and best.errors[1] > _BRANCH_POSTURE:
+                self._branches(posture, goal, consider)
             if full_orientation:
                 angles = best.angles
                 offer(*self._polish(angles, goal, best.errors[0], self._posture_error(angles, goal)))
