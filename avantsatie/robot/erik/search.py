@@ -40,13 +40,16 @@ class Search(Limits):
 
     __slots__ = ()
 
-    def _search(self, posture: list[float], goal: Goal, consider: Callable[[list[float]], bool]) -> None:
-        """Warp, clamp, settle, then the CCD trick; stops at the first candidate `consider` accepts."""
+    def _search(
+        self, posture: list[float], goal: Goal, consider: Callable[[list[float]], bool], *, trick: bool = True
+    ) -> None:
+        """Warp, clamp, settle, then (with `trick`) the CCD trick; stops at the first candidate `consider`
+        accepts."""
         solution = self._clamped(self._warp(posture, goal))
         if consider(solution):
             return
         solution = self._bwcd_solution(solution, goal)
-        if consider(solution) or not self.parameters.ccd_trick:
+        if consider(solution) or not (trick and self.parameters.ccd_trick):
             return
         p = self.parameters
         missed = p.orientation_weight * self._errors(solution, goal)[0] > _MISSED_AIM_SHARE * p.threshold
@@ -63,7 +66,7 @@ class Search(Limits):
         the posture error, but aims elsewhere; the search settles on the branch its start is on.
         """
         for start in self._branch_starts(posture):
-            self._search(start, goal, consider)
+            self._search(start, goal, consider, trick=False)  # for the shape: the aim had its trick
 
     def _branch_starts(self, posture: list[float]) -> Iterator[list[float]]:
         """The posture with subsets of its swing joints bent the other way (every subset, for a few)."""
