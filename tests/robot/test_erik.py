@@ -20,7 +20,7 @@ Y, X, Z = (0, 1, 0), (1, 0, 0), (0, 0, 1)
 
 
 def skeleton_c() -> Chain:
-    """ERIK's skeleton C (research/erik.md §2): Y-X-X-Z-Y, ±π/2, 10/30/30/0/40."""
+    """ERIK's skeleton C (the paper's Table 5–6): Y-X-X-Z-Y, ±π/2, 10/30/30/0/40."""
     lengths = (0.10, 0.30, 0.30, 0.0, 0.40)
     return Chain(
         [Joint(a, (0, s, 0), -HALF_PI, HALF_PI) for a, s in zip((Y, X, X, Z, Y), lengths, strict=True)]
