@@ -26,6 +26,7 @@ import io
 import os
 import random
 from collections.abc import Iterator, Sequence
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import IO
@@ -154,7 +155,7 @@ class Counts:
     by_status: dict[str, int]
 
 
-def count(rows: Sequence[Row], live: set[str] = frozenset()) -> Counts:  # type: ignore[assignment]
+def count(rows: Sequence[Row], live: AbstractSet[str] = frozenset()) -> Counts:
     """What is done, running (claimed by a live process: `live`), interrupted and left."""
     by: dict[str, int] = {s.value: 0 for s in Status}
     running = interrupted = 0
@@ -291,6 +292,10 @@ class StudyPlan:
             rows[index] = row
             write_atomic(self.path, format_plan(rows))
         return row
+
+    def has_unused(self) -> bool:
+        """Whether a row is left to hand out (a hint: another process may take it first; take_next decides)."""
+        return next_unused(self._reconcile(self.rows())) is not None
 
     def finish(self, participant: str, status: Status) -> None:
         """Mark the outcome of the row this process runs, then release its claim."""
