@@ -18,7 +18,7 @@ rotation applied to its pointing axis. A joint whose axis is parallel to its poi
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -186,9 +186,14 @@ class Chain:
         )
 
     @classmethod
-    def from_urdf(cls, path: str | Path, base_link: str, tip_link: str) -> Chain:
+    def from_urdf(
+        cls, path: str | Path, base_link: str, tip_link: str, pointing: Mapping[str, Vec3] | None = None
+    ) -> Chain:
         """The serial chain from `base_link` to `tip_link` of a URDF file (revolute and continuous joints,
         fixed ones folded in; the last segment is the offset to `tip_link`). Needs the `urdf` extra.
+
+        `pointing` gives joints (by name) a pointing axis other than their segment's direction, in the
+        base frame at the zero pose (a URDF has no line of action; see `Joint`).
 
         Raises:
             ConfigError: one line `FILE: joint 'x': problem (expected …)` for a URDF that does not
@@ -196,7 +201,7 @@ class Chain:
         """
         from avantsatie.robot.urdf import chain_from_urdf
 
-        return chain_from_urdf(path, base_link, tip_link)
+        return chain_from_urdf(path, base_link, tip_link, pointing)
 
     def __len__(self) -> int:
         return len(self.joints)

@@ -21,7 +21,7 @@ import argparse
 import contextlib
 import math
 import xml.etree.ElementTree as ET
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -169,13 +169,16 @@ def _limits(joint: Any, path: Path) -> tuple[float, float]:
     return lower, upper
 
 
-def chain_from_urdf(path: str | Path, base_link: str, tip_link: str) -> Chain:
+def chain_from_urdf(
+    path: str | Path, base_link: str, tip_link: str, pointing: Mapping[str, Vec3] | None = None
+) -> Chain:
     """The serial chain from `base_link` to `tip_link` of a URDF file (see the module docstring).
 
     Raises:
         ConfigError: one line `FILE: joint 'x': problem (expected …)` (or `link 'x'`), for a file
             that cannot be read or parsed, a link that does not exist, a path with a prismatic,
-            floating or planar joint, a cycle, no revolute joint, or limits reversed.
+            floating or planar joint, a cycle, no revolute joint, limits reversed, or a `pointing`
+            for a joint not on the path.
     """
     path = Path(path)
     robot = _parse(path)
@@ -210,10 +213,19 @@ def chain_from_urdf(path: str | Path, base_link: str, tip_link: str) -> Chain:
         )
     tip = rot.qrotate(frame, fixed.translation)
     segments = [offset for _, _, offset in axes[1:]] + [tip]
+    pointing = dict(pointing or {})
+    unknown = sorted(set(pointing) - {joint.name for joint, _, _ in axes})
+    if unknown:
+        names = [joint.name for joint, _, _ in axes]
+        raise ConfigError(
+            [f"{path}: joint {unknown[0]!r}: pointing for a joint not on the path (expected one of {names})"]
+        )
     joints = []
     for (joint, axis, _), segment in zip(axes, segments, strict=True):
         lower, upper = _limits(joint, path)
-        joints.append(Joint(axis=axis, segment_m=segment, min_rad=lower, max_rad=upper, name=joint.name))
+        joints.append(
+            Joint(axis, segment, lower, upper, name=joint.name, pointing_axis=pointing.get(joint.name))
+        )
     return Chain(joints, origin_m=axes[0][2])
 
 

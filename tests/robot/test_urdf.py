@@ -252,3 +252,18 @@ def test_robot_joints_prints_config_tables_and_a_bad_urdf_exits_2(
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err.count("\n") == 1
     assert captured.err.startswith(f"{bad}: joint 'elbow': a prismatic joint")
+
+
+def test_with_the_configs_pointing_axes_erik_solves_the_exported_robot_as_the_configured_one(
+    exported: Path, arm: Path
+) -> None:
+    ours = Chain.from_config(CONFIG.robot)
+    pointing = {j.name: j.pointing for j in CONFIG.robot.joints if j.pointing is not None}
+    read = Chain.from_urdf(exported, base_link=BASE_LINK, tip_link=TIP_LINK, pointing=pointing)
+    assert read.joints == ours.joints
+    a, b = Erik.from_config(ours, CONFIG.robot.erik), Erik.from_config(read, CONFIG.robot.erik)
+    posture = np.radians([0.0, 48.0, -8.0, -10.0, 0.0])
+    for target in ((0.4, 0.5, 1.0), (-0.7, -0.2, 1.0), (0.0, 1.0, 0.2)):
+        assert np.array_equal(a.solve(posture, target).angles_rad, b.solve(posture, target).angles_rad)
+    with pytest.raises(ConfigError, match="joint 'nose': pointing for a joint not on the path"):
+        Chain.from_urdf(arm, base_link="world", tip_link="tool", pointing={"nose": (0.0, 1.0, 0.0)})
