@@ -28,8 +28,9 @@ class ErikParameters(BaseModel):
     shape_aware: the warp and the settle take the joint buying the most aim per posture error first
         (off: the paper's BWCD alone, root to tip).
     polish: for a quaternion target, the slide and the polish along the self-motion (off: the search alone).
-    branches: for a direction target whose answer changes the posture by more than 0.02, the search
-        again from the posture with its swing joints bent the other way (the same bends, other aims).
+    branches: when the answer changes the posture a lot (a direction target's by more than 0.02, the
+        slide's by more than 0.1), the search or the slide again from the posture with its swing joints
+        bent the other way (the same bends, other aims).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)

@@ -68,11 +68,19 @@ class Search(Limits):
         for start in self._branch_starts(posture):
             self._search(start, goal, consider, trick=False)  # for the shape: the aim had its trick
 
-    def _branch_starts(self, posture: list[float]) -> Iterator[list[float]]:
-        """The posture with subsets of its swing joints bent the other way (every subset, for a few)."""
+    def _branch_starts(self, posture: list[float], *, up_to_mirror: bool = False) -> Iterator[list[float]]:
+        """The posture with subsets of its swing joints bent the other way (every subset, for a few).
+
+        `up_to_mirror`: only the subsets leaving the first swing joint as it is (the slide lands each
+        start's mirror image too, which is the complement).
+        """
         bending = [k for k, *_ in self._bend_terms]
         if len(bending) <= _ALL_BRANCHES_UP_TO:
-            subsets = [s for s in itertools.product((False, True), repeat=len(bending)) if any(s)]
+            subsets = [
+                s
+                for s in itertools.product((False, True), repeat=len(bending))
+                if any(s) and not (up_to_mirror and s[0])
+            ]
         else:
             subsets = [tuple(i == j for i in range(len(bending))) for j in range(len(bending))]
             subsets.append((True,) * len(bending))

@@ -41,19 +41,20 @@ class Slide(Limits):
 
     __slots__ = ()
 
-    def _slide(self, reference: list[float], goal: Goal) -> tuple[list[float], float, float] | None:
-        """Pipeline step 2 for a quaternion target: land the posture and its mirror, polish the better.
+    def _slide(self, references: list[list[float]], goal: Goal) -> tuple[list[float], float, float] | None:
+        """For a quaternion target: land each reference and its mirror image, polish the best.
 
-        The two starts take landing steps (`_land_step`) side by side until near the orientation
+        The starts take landing steps (`_land_step`) side by side until near the orientation
         (Z ≤ `_PICK_ORIENTATION`). Once one is, a start still on its way goes on only while it keeps
         more of the posture than the best landed one (landing rarely gives posture back). The landed
         start keeping the most (after its parallel pairs' `_exchange`) is landed exactly and
         polished (`_polish`), the next only if that fails. Returns the angles with their orientation
-        and posture errors; None if neither lands.
+        and posture errors; None if none lands.
         """
-        clamped = [self._clamp(k, a) for k, a in enumerate(reference)]
-        mirrored = self._mirrored(clamped)
-        starts = [clamped] if mirrored == clamped else [clamped, mirrored]
+        starts: list[list[float]] = []
+        for reference in references:
+            clamped = [self._clamp(k, a) for k, a in enumerate(reference)]
+            starts.extend(s for s in (clamped, self._mirrored(clamped)) if s not in starts)
         runners = [(start, self._frame_pose(start, goal)) for start in starts]
         landed: list[tuple[float, list[float], Pose]] = []
         for _ in range(_LAND_STEPS + 1):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -20,6 +21,8 @@ from avantsatie.robot.erik.search import _BRANCH_POSTURE, Search
 from avantsatie.robot.erik.slide import Slide
 
 logger = logging.getLogger("avantsatie.robot.erik")
+
+_SLIDE_BRANCH_POSTURE = 0.1  # a slide's answer changing the posture more than this: the other branches too
 
 
 class _Best:
@@ -125,8 +128,12 @@ class Erik(Search, Slide):
             return error <= p.threshold
 
         full_orientation = p.polish and goal.quat is not None
-        slid = self._slide(posture, goal) if full_orientation else None
-        if slid is None or not offer(*slid):
+        if full_orientation:
+            for starts in self._slide_starts(posture, best):
+                slid = self._slide(starts, goal)
+                if slid is not None:
+                    offer(*slid)
+        if not full_orientation or best.errors[2] > p.threshold:
             self._search(posture, goal, consider)
             if goal.quat is None and p.branches and best.errors[1] > _BRANCH_POSTURE:
                 self._branches(posture, goal, consider)
@@ -134,6 +141,13 @@ class Erik(Search, Slide):
                 angles = best.angles
                 offer(*self._polish(angles, goal, best.errors[0], self._posture_error(angles, goal)))
         return self._answer(best, goal)
+
+    def _slide_starts(self, posture: list[float], best: _Best) -> Iterator[list[list[float]]]:
+        """The slide's starts: the posture, then (with `branches`, when that answer changed the posture
+        much) its other branches, up to the mirror image the slide lands anyway, in one slide."""
+        yield [posture]
+        if self.parameters.branches and best.errors[1] > _SLIDE_BRANCH_POSTURE:
+            yield list(self._branch_starts(posture, up_to_mirror=True))
 
     def _answer(self, best: _Best, goal: Goal) -> Solution:
         """The best solution as a `Solution`, never outside the limits."""
