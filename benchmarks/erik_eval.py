@@ -558,25 +558,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--ablate", action="store_true", help="only the ablation table: each phase off in turn"
     )
-    parser.add_argument("--pairs", type=int, help="skeleton C pairs (default 3000 [20000]; --quick 1000)")
+    parser.add_argument("--pairs", type=int, help="skeleton C pairs (default 1500 [20000]; --quick 500)")
     parser.add_argument(
-        "--ikpy-pairs", type=int, help="of which ikpy also solves (default 100 [400]; --quick 50)"
+        "--ikpy-pairs", type=int, help="of which ikpy also solves (default 60 [400]; --quick 30)"
     )
     parser.add_argument(
-        "--game-passes", type=int, help="timing passes over the game set (default 3 [10]; --quick 1)"
+        "--game-passes", type=int, help="timing passes over the game set (default 2 [10]; --quick 1)"
     )
     parser.add_argument(
-        "--oracle-pairs", type=int, help="pairs per SLSQP-oracle set (default 40 [200]; --quick 15)"
+        "--oracle-pairs", type=int, help="pairs per SLSQP-oracle set (default 30 [200]; --quick 12)"
     )
     args = parser.parse_args(argv)
 
     def sized(given: int | None, default: int, full: int, quick: int) -> int:
         return given or (full if args.full else quick if args.quick else default)
 
-    pairs = sized(args.pairs, 3000, 20_000, 1000)
-    m = sized(args.ikpy_pairs, 100, 400, 50)
-    game_passes = sized(args.game_passes, 3, 10, 1)
-    k = sized(args.oracle_pairs, 40, 200, 15)
+    pairs = sized(args.pairs, 1500, 20_000, 500)
+    m = sized(args.ikpy_pairs, 60, 400, 30)
+    game_passes = sized(args.game_passes, 2, 10, 1)
+    k = sized(args.oracle_pairs, 30, 200, 12)
     progress: Callable[[str], None] = lambda what: print(f"… {what}", file=sys.stderr, flush=True)  # noqa: E731
 
     started = time.perf_counter()
