@@ -433,7 +433,7 @@ ABLATIONS: tuple[tuple[str, dict[str, bool]], ...] = (
     ("no shape-aware descent (BWCD alone)", {"shape_aware": False}),
     ("no slide + polish", {"polish": False}),
     ("no CCD trick", {"ccd_trick": False}),
-    ("no other branches (direction targets)", {"branches": False}),
+    ("no other branches", {"branches": False}),
 )
 
 
