@@ -471,3 +471,15 @@ def test_the_games_config_keeps_to_the_postures_branch() -> None:
     config = load_config()
     assert config.robot.erik.branches is False
     assert Erik.from_config(Chain.from_config(config.robot), config.robot.erik).parameters.branches is False
+
+
+def test_edge_avoidance_keeps_every_answer_its_margin_inside_the_limits() -> None:
+    """The game's config turns Ξ_AvoidEdges on: no servo goal sits on its limit, even for a posture on one."""
+    chain, postures, directions = random_adelino_pairs(20, seed=5)
+    erik = Erik(chain, avoid_edges=True, edge_margin_deg=2.0)
+    margin = math.radians(2.0) - 1e-12
+    for posture, direction in zip(postures, directions, strict=True):
+        posture[1] = chain.max_rad[1]  # one joint exactly on its limit
+        angles = erik.solve(posture, direction).angles_rad
+        assert np.all(angles >= chain.min_rad + margin) and np.all(angles <= chain.max_rad - margin)
+    assert load_config().robot.erik.avoid_edges is True

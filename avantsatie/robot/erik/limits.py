@@ -18,14 +18,26 @@ class Limits(ChainModel):
     __slots__ = ()
 
     def _clamp(self, k: int, angle: float) -> float:
-        """SafeAngle: the angle modulo 2π inside the limits, else the circularly nearer limit."""
+        """SafeAngle: the angle modulo 2π inside the limits, else the circularly nearer limit; with
+        Ξ_AvoidEdges, then kept the edge margin inside them."""
         lo, hi = self._lo[k], self._hi[k]
         inside = lo + math.fmod(angle - lo, rot.TAU)
         if inside < lo:
             inside += rot.TAU
         if inside > hi:
             inside = hi if inside - hi <= lo + rot.TAU - inside else lo
-        return inside
+        margin = self._margins[k]
+        return min(max(inside, lo + margin), hi - margin)
+
+    def _avoid_posture_edges(self, posture: list[float]) -> list[float]:
+        """Ξ_AvoidEdges on the posture: joints sitting exactly on a limit move inwards by the margin."""
+        out = list(posture)
+        for k, angle in enumerate(out):
+            if abs(angle - self._lo[k]) < 1e-9:
+                out[k] = self._lo[k] + self._margins[k]
+            elif abs(angle - self._hi[k]) < 1e-9:
+                out[k] = self._hi[k] - self._margins[k]
+        return out
 
     def _in_limits(self, k: int, angle: float) -> bool:
         lo = self._lo[k]

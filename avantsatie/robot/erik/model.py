@@ -19,6 +19,7 @@ from avantsatie.robot.rotations import Quat, Vec3
 
 PARALLEL = 1e-6  # |sin| below which two unit axes count as parallel
 _QUAT_NORM_TOLERANCE = 1e-3
+_MAX_MARGIN_SHARE = 0.25  # edge avoidance never takes more than this share of a joint's range
 
 Pose = tuple[list[Vec3], Vec3, float]  # the slide's view of a pose: world axes, turn to make, Z
 
@@ -43,7 +44,10 @@ class ChainModel:
         "_bend_terms",
         "_flip_signs",
         "_hi",
+        "_inner_hi",
+        "_inner_lo",
         "_lo",
+        "_margins",
         "_n",
         "_parallel_pairs",
         "_parameters",
@@ -94,6 +98,13 @@ class ChainModel:
         self._flip_signs = [self._flip_pattern(k) for k in range(n)]
         self._tip_flip = rot.qaxis_angle(self._tip, math.pi)
         self._zero = [min(max(0.0, lo), hi) for lo, hi in zip(self._lo, self._hi, strict=True)]
+        # Ξ_AvoidEdges: every written angle this far inside the limits (at most a quarter of the range)
+        margin_rad = math.radians(parameters.edge_margin_deg) if parameters.avoid_edges else 0.0
+        self._margins = [
+            min(margin_rad, _MAX_MARGIN_SHARE * (hi - lo)) for lo, hi in zip(self._lo, self._hi, strict=True)
+        ]
+        self._inner_lo = [lo + m for lo, m in zip(self._lo, self._margins, strict=True)]
+        self._inner_hi = [hi - m for hi, m in zip(self._hi, self._margins, strict=True)]
         # the orientation error of an aim exactly CCDPrecision off: the polish may always go that far
         aim_rad = aim_angle_rad(parameters.ccd_precision)
         self._polish_orientation = rot.direction_distance(

@@ -24,6 +24,9 @@ class ErikParameters(BaseModel):
         the paper gives no value, docs/robot.md says why this one).
     error_aggravation: a of the posture error (weight a^i for joint i; 1 = uniform).
     symmetric_endpoint: Ξ_SymmetricEndpoint, the effector turned by π about its axis counts as no error.
+    avoid_edges, edge_margin_deg: Ξ_AvoidEdges, every written angle kept this far inside the limits.
+        Off by default: it keeps the aim from targets that need a joint at its limit (docs/robot.md);
+        the game's config turns it on, so no servo goal sits on its limit.
     ccd_trick: on a miss, CCD from the solution, the zero pose and a dozen spread poses.
     shape_aware: the warp and the settle take the joint buying the most aim per posture error first
         (off: the paper's BWCD alone, root to tip).
@@ -42,6 +45,8 @@ class ErikParameters(BaseModel):
     ccd_precision: Annotated[float, Field(gt=0, le=1)] = 1e-7
     error_aggravation: Annotated[float, Field(gt=0)] = 1.5
     symmetric_endpoint: bool = False
+    avoid_edges: bool = False
+    edge_margin_deg: Annotated[float, Field(ge=0, le=10)] = 1.15
     ccd_trick: bool = True
     shape_aware: bool = True
     polish: bool = True

@@ -190,8 +190,8 @@ class Slide(Limits):
     def _best_exchange(self, angles: list[float], k: int, goal: Goal) -> float:
         """The turn t of pair (k, k+1) with the least posture error; 0 if none beats staying."""
         m = k + 1
-        t_lo = max(self._lo[k] - angles[k], angles[m] - self._hi[m])
-        t_hi = min(self._hi[k] - angles[k], angles[m] - self._lo[m])
+        t_lo = max(self._inner_lo[k] - angles[k], angles[m] - self._inner_hi[m])
+        t_hi = min(self._inner_hi[k] - angles[k], angles[m] - self._inner_lo[m])
         terms = []  # (c, γ − b, ρ, phase, σ): c·|γ − b + ρ cos(phase + σt)|
         for j, sign in ((k, 1.0), (m, -1.0)):
             weight = self._weights[j]
@@ -240,9 +240,10 @@ class Slide(Limits):
         return gain
 
     def _moved(self, angles: list[float], step: list[float]) -> list[float]:
-        """`angles` turned by `step`, inside the limits (the slide never wraps)."""
+        """`angles` turned by `step`, inside the limits (less the edge margins; the slide never wraps)."""
         return [
-            min(max(a + s, lo), hi) for a, s, lo, hi in zip(angles, step, self._lo, self._hi, strict=True)
+            min(max(a + s, lo), hi)
+            for a, s, lo, hi in zip(angles, step, self._inner_lo, self._inner_hi, strict=True)
         ]
 
     def _slide_step(
@@ -267,8 +268,8 @@ class Slide(Limits):
             self._irls_terms(angles, goal) if keep_posture else ([_IRLS_DAMPING] * self._n, [0.0] * self._n)
         )
         room = (
-            [lo - a for lo, a in zip(self._lo, angles, strict=True)],
-            [hi - a for hi, a in zip(self._hi, angles, strict=True)],
+            [lo - a for lo, a in zip(self._inner_lo, angles, strict=True)],
+            [hi - a for hi, a in zip(self._inner_hi, angles, strict=True)],
         )
         step = active_set_step(diagonal, pull, axes, turn, room)
         if step is None:

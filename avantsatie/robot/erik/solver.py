@@ -127,6 +127,7 @@ class Erik(Search, Slide):
             best.offer(angles, (orientation, posture_error, error))
             return error <= p.threshold
 
+        posture = self._avoid_posture_edges(posture) if p.avoid_edges else posture
         full_orientation = p.polish and goal.quat is not None
         if full_orientation:
             for starts in self._slide_starts(posture, best):
