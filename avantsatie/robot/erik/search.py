@@ -9,6 +9,8 @@ Settle (BWCD_Solution): the warp clamped into the limits, the same descent insid
 quaternion target, once the direction is close, on the whole frame), root→tip BWCD sweeps to
 CCDPrecision, and the effector twist for the roll. CCD trick (Alg. 22): when that misses, CCD from
 the solution and the zero pose and, when the aim itself was missed, from a dozen spread poses.
+Other branches [PROJECT CHOICE]: the search again from the posture with bending joints bent the other
+way (the same bends), when the answer changed the posture much.
 """
 
 from __future__ import annotations

@@ -1,9 +1,11 @@
 """The front end: `Erik(chain).solve(posture, target)`, and the error function for other solvers' answers.
 
-Per solve: for a quaternion target the slide first (`slide.py`); if its answer meets Threshold_ε it
-is returned. Otherwise, and for every direction target, the search (`search.py`): the shape-aware
-warp, the settle inside the limits, and the CCD trick on a miss; for a quaternion target its best
-is polished along the self-motion. The lowest combined error seen is the answer (SelectBestSolution).
+Per solve: for a quaternion target the slide first (`slide.py`; again from the posture's other
+branches when it changed the posture much); if its answer meets Threshold_ε it is returned.
+Otherwise, and for every direction target, the search (`search.py`): the shape-aware warp, the
+settle inside the limits, the CCD trick on a miss, the other branches when the posture changed much;
+for a quaternion target its best is polished along the self-motion. The lowest combined error seen
+is the answer (SelectBestSolution).
 """
 
 from __future__ import annotations
