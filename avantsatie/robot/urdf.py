@@ -302,11 +302,12 @@ def add_parser(
     """Register `robot urdf`."""
     robot = sub.add_parser(
         "robot",
-        help="the robot's model: `robot urdf --out FILE` writes the configured chain as URDF",
+        help="the robot's model as URDF: `robot urdf --out FILE` writes it, `robot joints FILE` reads one",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="The configured robot ([[robot.joints]]) for other tools. `robot urdf` writes one\n"
         f"root link '{BASE_LINK}', the joints as revolute joints in order (with their limits), the face as\n"
-        f"the tip link '{TIP_LINK}', and a cylinder per segment for a viewer. Read any URDF back with\n"
+        f"the tip link '{TIP_LINK}', and a cylinder per segment for a viewer. `robot joints FILE` reads\n"
+        "any robot's URDF chain and prints it as [[robot.joints]] tables; in Python:\n"
         f"Chain.from_urdf(path, base_link='{BASE_LINK}', tip_link='{TIP_LINK}') (docs/robot.md, 'URDF').",
     )
     actions = robot.add_subparsers(dest="robot_command", metavar="ACTION", required=True)
