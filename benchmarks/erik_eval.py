@@ -2,7 +2,7 @@
 
 Run: `.venv/bin/python benchmarks/erik_eval.py [--quick | --full] [--ablate] [--pairs N] [--ikpy-pairs M]
 [--oracle-pairs K]` (part of `make bench`). The default takes a few minutes; `--full` gives the README's
-figures; `--ablate` prints only the ablation table (each phase off in turn, on the four sets).
+figures over the large sets; `--ablate` prints only the ablation table (each phase off in turn, on the four sets).
 
 The solver (`avantsatie/robot/erik/`) is an ERIK-style shape-aware descent with ERIK's error
 function, joint limit model and CCD trick, not the paper's Alg. 3; a full orientation first gets the
@@ -550,11 +550,11 @@ def shuffled(count: int, seed: int = SEED) -> np.ndarray:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__.splitlines()[0],
-        epilog="The default run takes a few minutes; --full gives the README's figures (about half an hour).",
+        epilog="The default run takes a few minutes; --full runs the large sets (about half an hour).",
     )
     size = parser.add_mutually_exclusive_group()
     size.add_argument("--quick", action="store_true", help="a small run for iterating (a minute)")
-    size.add_argument("--full", action="store_true", help="the README's run (the sizes below in brackets)")
+    size.add_argument("--full", action="store_true", help="the large sets (the sizes below in brackets)")
     parser.add_argument(
         "--ablate", action="store_true", help="only the ablation table: each phase off in turn"
     )
