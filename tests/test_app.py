@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import json
 import os
 import signal
@@ -12,8 +13,12 @@ from pathlib import Path
 
 import pytest
 
+from avantsatie.day import Outcome
 from avantsatie.game.session import read_events
+from avantsatie.messages import NoteEvent
+from avantsatie.operator import CONSOLE, NotApplicable, UnknownAction
 from tests.conftest import REPO, SUBPROCESS_ENV, WriteConfig
+from tests.day_doubles import DayUnderTest, RobotDouble
 
 RUN = ["run", "--sim", "--headless", "--autoplay", "trial-and-error", "--seed", "2"]
 
@@ -243,3 +248,93 @@ def test_a_forced_exit_is_bounded_when_the_servos_take_no_byte(write_config: Wri
         servos.close()
     assert code == 143 and "second SIGTERM: forced exit" in err, err
     assert "torque off not confirmed by servo id(s) [1, 2, 3, 4, 5]: switch the servo power off" in err
+
+
+# ---- the day and the operator, each without the rest (no devices, a clock that moves when told) ------
+
+
+async def test_the_day_plays_sessions_in_turn_and_checks_the_robot_between_them(tmp_path: Path) -> None:
+    robot = RobotDouble(online=False)  # went offline in the first session: the check restarts it
+    under = DayUnderTest(tmp_path, robot, sessions=3)
+    day, operator, clock = under.day, under.operator, under.clock
+    day.open_session(0)
+    run = asyncio.create_task(day.run(under.spawn))
+    for index in range(3):
+        await clock.advance(1.0)
+        assert day.current is not None and day.current.index == index
+        assert day.current.participant == f"anon-{index + 1:03d}"
+        assert operator.act("abort", CONSOLE).detail == "session aborted"
+        with pytest.raises(NotApplicable, match="already ending"):
+            operator.act("abort", CONSOLE)
+        await clock.advance(1.0)
+    await run
+    assert under.stops == [(0, "aborted by the operator")]  # the last session is left for the app to close
+    last = day.current
+    assert last is not None and last.index == 2
+    day.close_session(last, Outcome(0, "aborted by the operator"))
+    folders = sorted(p for p in tmp_path.iterdir() if p.is_dir())
+    assert len(folders) == 3 and day.outcomes == {"aborted": 3}
+    checks = [[e for e in read_events(f) if e["type"] == "robot_check"] for f in folders]
+    assert checks[0] == []
+    assert checks[1][0]["online"] is False and checks[1][0]["restarted"] is True
+    assert checks[2][0]["online"] is True and "restarted" not in checks[2][0]
+    assert robot.restarts == 1 and day.faults == 1
+    assert day.summary_line() == "day: 3 sessions (3 aborted), 1 faults"
+    for folder in folders:
+        ops = [e for e in read_events(folder) if e["type"] == "operator"]
+        assert [(e["action"], e["source"]) for e in ops] == [("abort", "console"), ("abort", "console")]
+        assert json.loads((folder / "summary.json").read_text())["outcome"] == "aborted"
+
+
+async def test_the_operator_checks_each_action_and_logs_it_with_its_source(tmp_path: Path) -> None:
+    robot = RobotDouble()
+    under = DayUnderTest(tmp_path, robot, sessions=1)
+    day, operator, clock = under.day, under.operator, under.clock
+    current = day.open_session(0)
+    run = asyncio.create_task(day.run(under.spawn))
+    await clock.advance(1.0)
+    with pytest.raises(NotApplicable, match="not paused"):
+        operator.act("resume", CONSOLE)
+    assert operator.act("pause", CONSOLE).detail == "paused"
+    assert operator.view().paused and current.clock.paused
+    with pytest.raises(NotApplicable, match="already paused"):
+        operator.act("pause", CONSOLE)
+    day.note(NoteEvent(62, 100, 1, True, clock.now()))  # ignored while paused, and logged
+    operator.key("pause")  # F2 toggles: resumes
+    assert not current.clock.paused
+    with pytest.raises(NotApplicable, match="awake"):
+        operator.act("wake", CONSOLE)
+    done = operator.act("rest", CONSOLE)
+    with pytest.raises(NotApplicable, match="busy"):
+        operator.act("wake", CONSOLE)
+    assert done.finished is not None and await done.finished == "resting, torque off"
+    assert robot.resting and operator.view().robot_resting
+    operator.key("robot")  # F3 toggles: wakes
+    await asyncio.gather(*under.tasks)
+    assert robot.calls == ["rest", "wake"] and not robot.resting
+    with pytest.raises(NotApplicable, match="already waiting for the next participant"):
+        operator.act("next", CONSOLE)
+    with pytest.raises(UnknownAction, match="pause, resume, rest, wake, abort, next"):
+        operator.act("dance", CONSOLE)
+    operator.key("help")
+    assert operator.view().help
+    operator.key("abort")
+    await clock.advance(1.0)
+    await run
+    ops = [(e["action"], e["detail"], e["source"]) for e in under.events(0) if e["type"] == "operator"]
+    assert ops == [
+        ("resume", "not paused", "console"),
+        ("pause", "paused", "console"),
+        ("pause", "already paused", "console"),
+        ("pause", "resumed", "keyboard"),
+        ("wake", "the robot is awake", "console"),
+        ("rest", "resting, torque off", "console"),
+        ("wake", "busy: the robot is being rested, woken or started", "console"),
+        ("rest", "resting, torque off", "console"),  # done
+        ("robot", "waking", "keyboard"),
+        ("robot", "awake", "keyboard"),  # done
+        ("next", "already waiting for the next participant", "console"),
+        ("abort", "session aborted", "keyboard"),
+    ]
+    ignored = [e for e in under.events(0) if e["type"] == "note_ignored"]
+    assert [(e["note"], e["reason"]) for e in ignored] == [(62, "paused")]
