@@ -2,7 +2,8 @@
 
 Run: `.venv/bin/python benchmarks/erik_eval.py [--quick | --full] [--ablate] [--pairs N] [--ikpy-pairs M]
 [--oracle-pairs K]` (part of `make bench`). The default takes a few minutes; `--full` gives the
-figures over the large sets; `--ablate` prints only the ablation table (each phase off in turn, on the four sets).
+figures over the large sets; `--ablate` prints only the ablation table (each phase off in turn, on the
+four sets).
 
 The solver (`avantsatie/robot/erik/`) is an ERIK-style shape-aware descent with ERIK's error
 function, joint limit model and CCD trick, not the paper's Alg. 3; a full orientation first gets the
