@@ -47,6 +47,7 @@ from avantsatie.latest import Latest
 from avantsatie.messages import REST, DeviceStatus, NoteEvent, RobotIntent, ScreenKind, ScreenState
 from avantsatie.music.keys import KeyLayout
 from avantsatie.music.scores import Piece
+from avantsatie.recording.session import SessionRecording, video_decision
 from avantsatie.rig import RobotRig
 from avantsatie.screen.operator import OperatorView
 from avantsatie.screen.projector import Projector
@@ -76,6 +77,7 @@ class RunOptions:
     sessions: int = 1  # 0: until stopped
     study_dir: Path | None = None
     visitors: tuple[Strategy, ...] = ()  # autoplay per session, in turn (default: `autoplay` every time)
+    no_video: bool = False  # `--no-video`: no session of this run is filmed, whatever [recording] says
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,6 +102,7 @@ class _Session:
     row: Row | None
     end: Outcome | None = None  # set when the game itself ended it (completed / abandoned / operator)
     status: Status | None = None
+    recording: SessionRecording | None = None
 
 
 def plan_status(session_status: Status | None, started: bool, code: int) -> Status:
@@ -295,6 +298,9 @@ class App:
             on_log=self._print_progress if opts.headless else None,
         )
         self.current = _Session(index, participant, condition, log, game, runner, clock, row)
+        consent = row.video_consent if row is not None else None
+        decision = video_decision(self.config, opts.no_video, consent)
+        self.current.recording = SessionRecording.start(self.config, log.folder, clock, self.rig, decision)
         if self.world is not None:
             self.world.start_recording(clock.now)  # sim_world.csv in this session's time
         self.session = log
@@ -361,6 +367,8 @@ class App:
         )
         if self.world is not None:
             self.world.write_csv(log.folder / "sim_world.csv")
+        if current.recording is not None:
+            current.recording.close(log)  # the video, servo_goals.csv and the `recording` event
         log.close()
         if self.plan is not None and current.row is not None:
             self.plan.finish(current.participant, status)
@@ -530,9 +538,6 @@ class App:
                     torque_off_unconfirmed=list(bus.torque_off_unconfirmed),
                     faults={str(i): dataclasses.asdict(f) for i, f in bus.faults.items()},
                 )
-            folder = session.folder if session is not None else self.last_folder
-            if bus is not None and bus.peer is not None and folder is not None:
-                rig.write_sim_goals(folder / "sim_servo_goals.csv")
 
     def _robot_offline(self, reason: str) -> None:
         status = self.status.get()

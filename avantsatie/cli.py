@@ -6,6 +6,7 @@ Logging is configured here and nowhere else.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import logging
 import logging.handlers
 import os
@@ -134,8 +135,16 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="take each session's participant and condition from DIR/assignment.csv (`study new`)",
     )
+    run.add_argument(
+        "--no-video",
+        action="store_true",
+        help="film no session of this run, whatever [recording] video says (servo_goals.csv is still written)",
+    )
     add_study_parser(sub)
     add_sessions_parser(sub)
+    from avantsatie.review.command import add_parser as add_review
+
+    add_review(sub)
 
     simulate = sub.add_parser(
         "simulate",
@@ -387,6 +396,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         language=args.language,
         sessions=args.sessions,
         study_dir=args.study,
+        no_video=args.no_video,
     )
     return run_app(config, pieces, options)
 
@@ -403,6 +413,11 @@ def _run_refusal(args: argparse.Namespace, config: Config, session_root: Path) -
         return line
     if args.record is not None:
         return unwritable_folder(args.record, "--record")
+    if config.recording.video and not args.no_video and importlib.util.find_spec("av") is None:
+        return (
+            f"{config.source}: [recording] video = true needs PyAV (pip install 'avantsatie[recording]'),"
+            " or run --no-video"
+        )
     return None
 
 
@@ -509,6 +524,12 @@ def cmd_sessions(args: argparse.Namespace) -> int:
     return run_sessions(args)
 
 
+def cmd_review(args: argparse.Namespace) -> int:
+    from avantsatie.review.command import cmd_review as run
+
+    return run(args, lambda: load_all(args.config))
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
@@ -529,5 +550,6 @@ def main(argv: list[str] | None = None) -> int:
         "servos": cmd_servos,
         "study": cmd_study,
         "sessions": cmd_sessions,
+        "review": cmd_review,
     }
     return handlers[args.command](args)

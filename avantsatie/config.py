@@ -515,6 +515,21 @@ class TrackingConfig(Model):
     eye_height_m: PositiveFloat = 1.6
 
 
+class RecordingConfig(Model):
+    """Each session's audio-video (participants consent to it: off by default; docs/recording.md)."""
+
+    video: bool = False
+    codec: Literal["h264", "vp9"] = "h264"  # video.mp4 (H.264) or video.webm (VP9): both play in browsers
+    quality: Annotated[int, Field(ge=0, le=63)] = 30  # the encoder's constant-quality level: lower is larger
+    # The microphone, an ALSA device ("default", "hw:1,0"); "" records no sound. Simulated ("sim"
+    # backend, as with --sim): the twin plays `sim_audio_file` (a WAV), or generated tones when "".
+    audio_device: str = ""
+    audio_backend: Backend = Backend.REAL
+    sim_audio_file: str = ""
+    # The recording stops (the session goes on) when the disk has less than this much free space left.
+    min_free_mb: NonNegativeFloat = 500.0
+
+
 class Config(Model):
     """The whole configuration; `source` is the file it came from (for error messages and digests)."""
 
@@ -529,6 +544,7 @@ class Config(Model):
     sim: SimConfig = SimConfig()
     operator: OperatorConfig = OperatorConfig()
     tracking: TrackingConfig = TrackingConfig()
+    recording: RecordingConfig = RecordingConfig()
     source: Path = Field(default=DEFAULT_CONFIG, exclude=True)
     digest: str = Field(default="", exclude=True)
 
@@ -560,6 +576,7 @@ class Config(Model):
                 "piano": self.piano.model_copy(update={"backend": Backend.SIM}),
                 "servos": self.servos.model_copy(update={"backend": Backend.SIM}),
                 "camera": self.camera.model_copy(update={"backend": Backend.SIM}),
+                "recording": self.recording.model_copy(update={"audio_backend": Backend.SIM}),
             }
         )
 

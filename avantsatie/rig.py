@@ -18,13 +18,15 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from avantsatie.clock import Clock
 from avantsatie.config import Condition, Config
 from avantsatie.devices.camera.factory import open_camera_source
 from avantsatie.devices.camera.tracker import run_face_tracking
 from avantsatie.devices.servos.adelino_board import AdelinoBoard
 from avantsatie.devices.servos.factory import ServoDriver, open_servo_bus
-from avantsatie.devices.servos.goal_log import write_goal_log
+from avantsatie.devices.servos.goal_log import GoalLog
 from avantsatie.latest import Latest
 from avantsatie.messages import FaceTarget, HeadPose, NoteEvent, RobotIntent, Vec3
 from avantsatie.robot.controller import Controller
@@ -63,6 +65,8 @@ class RobotRig:
         self.bus: ServoDriver | None = None
         self.controller: Controller | None = None
         self.parked = False
+        self.goals = GoalLog(clock.now, len(config.robot.joints))  # servo_goals.csv: the app sets its clock
+        self.on_frame: Callable[[np.ndarray, float], None] | None = None  # each camera frame (the recorder)
         self._executor = ThreadPoolExecutor(1, "posture-solve")
         self._shutdown_done = False
 
@@ -94,7 +98,7 @@ class RobotRig:
         self.controller = Controller.for_condition(
             self.config,
             self.condition,
-            self.bus,
+            self.goals.sink(self.bus),
             self.clock,
             self.intent,
             self.player_target,
@@ -121,7 +125,9 @@ class RobotRig:
             (self.controller.run(), "controller"),
             (self.bus.run_status_polls(), "servo-status"),
             (
-                run_face_tracking(self.config.camera, source, self.clock, self.face_seen, self.player.motion),
+                run_face_tracking(
+                    self.config.camera, source, self.clock, self.face_seen, self.player.motion, self._frame
+                ),
                 "face-tracking",
             ),
         ]
@@ -166,6 +172,7 @@ class RobotRig:
         await self._park()
         if self.bus is not None:
             await self.bus.close()
+            self._log_torque_off()
 
     async def _park(self) -> None:
         """Rest pose through the filter if the bus works, within the park's time (and 1 s more)."""
@@ -204,6 +211,7 @@ class RobotRig:
         finally:
             if self.bus is not None:
                 await self.bus.close()
+                self._log_torque_off()
             self._executor.shutdown(wait=False, cancel_futures=True)
 
     def emergency_stop(self) -> tuple[int, ...]:
@@ -211,9 +219,16 @@ class RobotRig:
         that did not confirm it."""
         return self.bus.torque_off_now() if self.bus is not None else ()
 
-    def write_sim_goals(self, path: Path) -> int:
-        """What the simulated servos received (goal per joint and torque), one CSV row per frame."""
-        if self.bus is None or self.bus.peer is None:
-            return 0
-        frames = list(self.bus.peer.goal_log)  # a snapshot: the twin may go on logging
-        return write_goal_log(path, [j.name for j in self.config.robot.joints], frames)
+    def _frame(self, frame: np.ndarray, t: float) -> None:
+        """A camera frame the face tracker grabbed (worker thread), handed on to whoever records it."""
+        if self.on_frame is not None:
+            self.on_frame(frame, t)
+
+    def _log_torque_off(self) -> None:
+        assert self.bus is not None
+        unconfirmed = set(self.bus.torque_off_unconfirmed)
+        self.goals.torque_off([i in unconfirmed for i in self.bus.servo_ids])
+
+    def write_goals(self, path: Path) -> int:
+        """`servo_goals.csv`: every joint command of the session so far (`goals.start` began it)."""
+        return self.goals.write(path, [j.name for j in self.config.robot.joints])

@@ -29,7 +29,7 @@ def parse_conditions(text: str) -> list[Condition]:
 def add_study_parser(sub: argparse._SubParsersAction) -> None:
     study = sub.add_parser(
         "study",
-        help="a between-subjects study plan: `study new`, `study status`, `study reopen`",
+        help="a between-subjects study plan: `study new`, `study status`, `study reopen`, `study consent`",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="A study plan is DIR/assignment.csv (participant,condition,status), conditions balanced\n"
         "in shuffled blocks. `run --study DIR` takes the next unused row before the game starts and marks\n"
@@ -37,7 +37,9 @@ def add_study_parser(sub: argparse._SubParsersAction) -> None:
         "Example:\n"
         "  python -m avantsatie study new study1 --participants 57 --seed 7\n"
         "  python -m avantsatie run --study study1 --sessions 0\n"
-        "  python -m avantsatie study status study1",
+        "  python -m avantsatie study status study1\n"
+        "With --video-consent the plan has a `video` column (unasked at first): record each answer with\n"
+        "`study consent DIR ID yes|no`; only participants marked yes are filmed ([recording] video = true).",
     )
     actions = study.add_subparsers(dest="study_command", metavar="ACTION", required=True)
     new = actions.add_parser("new", help="write DIR/assignment.csv")
@@ -50,6 +52,11 @@ def add_study_parser(sub: argparse._SubParsersAction) -> None:
         help="comma-separated conditions balanced by blocks (default erik,ebps,control)",
     )
     new.add_argument("--seed", type=int, default=None, help="seed of the block shuffle (default: random)")
+    new.add_argument(
+        "--video-consent",
+        action="store_true",
+        help="add a `video` column: each participant is filmed only once `study consent DIR ID yes`",
+    )
     status = actions.add_parser("status", help="print what is done, interrupted and left")
     status.add_argument("dir", type=Path, metavar="DIR")
     reopen = actions.add_parser(
@@ -57,6 +64,12 @@ def add_study_parser(sub: argparse._SubParsersAction) -> None:
     )
     reopen.add_argument("dir", type=Path, metavar="DIR")
     reopen.add_argument("participant", metavar="ID")
+    consent = actions.add_parser(
+        "consent", help="record whether a participant agreed to be filmed (plans made with --video-consent)"
+    )
+    consent.add_argument("dir", type=Path, metavar="DIR")
+    consent.add_argument("participant", metavar="ID")
+    consent.add_argument("answer", choices=["yes", "no"], help="yes: filmed; no: never filmed")
 
 
 def add_sessions_parser(sub: argparse._SubParsersAction) -> None:
@@ -91,7 +104,9 @@ def cmd_study(args: argparse.Namespace) -> int:
             if args.participants < 1:
                 return _error([f"--participants: {args.participants} (expected at least 1)"])
             try:
-                plan = StudyPlan.create(args.dir, args.participants, conditions, args.seed)
+                plan = StudyPlan.create(
+                    args.dir, args.participants, conditions, args.seed, video_consent=args.video_consent
+                )
             except ValueError as err:
                 if isinstance(err, ConfigError):
                     raise
@@ -104,6 +119,13 @@ def cmd_study(args: argparse.Namespace) -> int:
         if args.study_command == "reopen":
             row = plan.reopen(args.participant)
             print(f"{plan.path}: {row.participant} ({row.condition.value}) is unused again")
+            return 0
+        if args.study_command == "consent":
+            from avantsatie.study.plan import Consent
+
+            row = plan.set_consent(args.participant, Consent(args.answer))
+            filmed = "is filmed" if row.video_consent else "is never filmed"
+            print(f"{plan.path}: {row.participant} {filmed} (video {args.answer})")
             return 0
         counts = plan.counts()
         rows = plan.rows()

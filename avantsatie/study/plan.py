@@ -1,4 +1,5 @@
 """The study plan: `DIR/assignment.csv` (`participant,condition,status`, ◆), one row per participant.
+A plan made with `--video-consent` has a fourth column, `video` (yes / no / unasked: only `yes` is filmed).
 
 Conditions are balanced in shuffled blocks (each block holds every condition once, in a seeded random
 order), so any prefix of the plan is as balanced as it can be. A row goes `unused → running` before its
@@ -37,6 +38,7 @@ PLAN_FILE = "assignment.csv"
 LOCK_FILE = "assignment.lock"
 CLAIMS_DIR = "claims"
 HEADER = ("participant", "condition", "status")
+CONSENT_COLUMN = "video"
 
 
 class Status(enum.StrEnum):
@@ -50,6 +52,14 @@ class Status(enum.StrEnum):
     NOT_STARTED = "not_started"  # taken, but the run stopped before anyone stepped on the start key
 
 
+class Consent(enum.StrEnum):
+    """A participant's answer to being filmed (`study consent`); only `yes` is recorded."""
+
+    YES = "yes"
+    NO = "no"
+    UNASKED = "unasked"
+
+
 DONE = frozenset({Status.COMPLETED, Status.ABANDONED, Status.ABORTED, Status.FAILED})
 
 
@@ -58,6 +68,12 @@ class Row:
     participant: str
     condition: Condition
     status: Status = Status.UNUSED
+    video: Consent | None = None  # None: the plan does not ask (no `video` column)
+
+    @property
+    def video_consent(self) -> bool | None:
+        """Whether this participant may be filmed; None when the plan does not ask."""
+        return None if self.video is None else self.video is Consent.YES
 
 
 class PlanExhausted(Exception):
@@ -86,20 +102,25 @@ def balanced_conditions(n: int, conditions: Sequence[Condition], seed: int | Non
     return out[:n]
 
 
-def new_plan(n: int, conditions: Sequence[Condition], seed: int | None) -> list[Row]:
+def new_plan(
+    n: int, conditions: Sequence[Condition], seed: int | None, video_consent: bool = False
+) -> list[Row]:
     if n < 1:
         raise ValueError(f"{n} participants (expected at least 1)")
+    video = Consent.UNASKED if video_consent else None
     return [
-        Row(p, c) for p, c in zip(participant_ids(n), balanced_conditions(n, conditions, seed), strict=True)
+        Row(p, c, video=video) for p, c in zip(participant_ids(n), balanced_conditions(n, conditions, seed), strict=True)
     ]
 
 
 def format_plan(rows: Sequence[Row]) -> str:
     buf = io.StringIO()
     out = csv.writer(buf, lineterminator="\n")
-    out.writerow(HEADER)
+    asks = any(row.video is not None for row in rows)
+    out.writerow((*HEADER, CONSENT_COLUMN) if asks else HEADER)
     for row in rows:
-        out.writerow((row.participant, row.condition.value, row.status.value))
+        cells = (row.participant, row.condition.value, row.status.value)
+        out.writerow((*cells, (row.video or Consent.UNASKED).value) if asks else cells)
     return buf.getvalue()
 
 
@@ -107,27 +128,37 @@ def parse_plan(text: str, source: Path) -> list[Row]:
     """The rows of an assignment.csv, or ConfigError with one `FILE: line N: problem (expected …)` each."""
     problems: list[str] = []
     lines = list(csv.reader(io.StringIO(text)))
-    if not lines or tuple(c.strip() for c in lines[0]) != HEADER:
+    header = tuple(c.strip() for c in lines[0]) if lines else ()
+    if header not in (HEADER, (*HEADER, CONSENT_COLUMN)):
         got = ",".join(lines[0]) if lines else "an empty file"
-        raise ConfigError([f"{source}: line 1: header is {got!r} (expected {','.join(HEADER)})"])
+        raise ConfigError(
+            [f"{source}: line 1: header is {got!r} (expected {','.join(HEADER)}, optionally ,{CONSENT_COLUMN})"]
+        )
     rows: list[Row] = []
     seen: set[str] = set()
     for number, cells in enumerate(lines[1:], start=2):
         if not cells or all(not c.strip() for c in cells):
             continue
-        if len(cells) != 3:
-            problems.append(
-                f"{source}: line {number}: {len(cells)} fields (expected participant,condition,status)"
-            )
+        if len(cells) != len(header):
+            problems.append(f"{source}: line {number}: {len(cells)} fields (expected {','.join(header)})")
             continue
-        participant, condition, status = (c.strip() for c in cells)
+        participant, condition, status = (c.strip() for c in cells[:3])
+        video: Consent | None = None
+        if len(cells) == 4:
+            try:
+                video = Consent(cells[3].strip())
+            except ValueError:
+                problems.append(
+                    f"{source}: line {number}: video {cells[3].strip()!r} (expected yes, no or unasked)"
+                )
+                continue
         if not participant or participant in seen:
             what = "an empty participant id" if not participant else f"participant {participant!r} again"
             problems.append(f"{source}: line {number}: {what} (expected a unique id)")
             continue
         seen.add(participant)
         try:
-            rows.append(Row(participant, Condition(condition), Status(status)))
+            rows.append(Row(participant, Condition(condition), Status(status), video))
         except ValueError:
             bad = "condition" if condition not in {c.value for c in Condition} else "status"
             allowed = Condition if bad == "condition" else Status
@@ -194,13 +225,20 @@ class StudyPlan:
         self._claim: IO[str] | None = None
 
     @classmethod
-    def create(cls, folder: Path, n: int, conditions: Sequence[Condition], seed: int | None) -> StudyPlan:
+    def create(
+        cls,
+        folder: Path,
+        n: int,
+        conditions: Sequence[Condition],
+        seed: int | None,
+        video_consent: bool = False,
+    ) -> StudyPlan:
         """A new plan; refuses to overwrite one (a study's assignment is not regenerated by accident)."""
         plan = cls(folder)
         if plan.path.exists():
             raise ConfigError([f"{plan.path}: already exists (expected a new study folder)"])
         folder.mkdir(parents=True, exist_ok=True)
-        rows = new_plan(n, conditions, seed)
+        rows = new_plan(n, conditions, seed, video_consent)
         with plan._locked():
             if plan.path.exists():
                 raise ConfigError([f"{plan.path}: already exists (expected a new study folder)"])
@@ -330,6 +368,25 @@ class StudyPlan:
                     [f"{self.path}: participant {participant!r} is running now (expected a finished row)"]
                 )
             rows[match[0]] = replace(rows[match[0]], status=Status.UNUSED)
+            write_atomic(self.path, format_plan(rows))
+            return rows[match[0]]
+
+    def set_consent(self, participant: str, consent: Consent) -> Row:
+        """Record a participant's answer to being filmed (`study consent DIR ID yes|no`).
+
+        Raises:
+            ConfigError: no such participant, or the plan does not ask (made without `--video-consent`).
+        """
+        with self._locked():
+            rows = self.rows()
+            match = [i for i, r in enumerate(rows) if r.participant == participant]
+            if not match:
+                raise ConfigError([f"{self.path}: participant {participant!r} is not in the plan"])
+            if rows[match[0]].video is None:
+                raise ConfigError(
+                    [f"{self.path}: no video column (expected a plan made with `study new --video-consent`)"]
+                )
+            rows[match[0]] = replace(rows[match[0]], video=consent)
             write_atomic(self.path, format_plan(rows))
             return rows[match[0]]
 

@@ -1,6 +1,7 @@
 """`python -m avantsatie sessions DIR`: one row per session folder, read back from what the run wrote.
 
-A folder with summary.json says how it ended (`outcome`, or for older folders `completed` and
+`recorded` says whether the session was filmed (its `recording` event). A folder with summary.json says
+how it ended (`outcome`, or for older folders `completed` and
 `exit_reason`); a folder without one was killed mid-game: `interrupted`, its measures recounted from
 events.jsonl so far.
 """
@@ -32,6 +33,7 @@ class SessionRow:
     wrong_cold: int
     wrong_total: int
     correct: int
+    recorded: str  # video / video+sound / partial (stopped early) / no
 
 
 def outcome_of(summary: dict[str, Any]) -> str:
@@ -76,7 +78,18 @@ def read_session(folder: Path) -> SessionRow:
         wrong_cold=int(total("wrong_cold")),
         wrong_total=int(total("wrong_total")),
         correct=int(total("correct")),
+        recorded=recorded(events),
     )
+
+
+def recorded(events: Sequence[dict[str, Any]]) -> str:
+    """Whether the session was filmed, from its `recording` event (`no` when there is none)."""
+    event = next((e for e in events if e.get("type") == "recording"), None)
+    if event is None or not event.get("video"):
+        return "no"
+    if event.get("stopped"):
+        return "partial"
+    return "video+sound" if event.get("sound") else "video"
 
 
 def collect_sessions(root: Path) -> list[SessionRow]:

@@ -178,6 +178,7 @@ class FaceTracking:
         self.moving: BodyMotion | None = None  # the bodies that moved in the last frame
         self.frames = 0
         self.full_searches = 0
+        self.on_frame: Callable[[np.ndarray, float], None] | None = None  # a tap: each grabbed frame, its t
 
     def step(self, source: FrameSource, t: float) -> FaceTarget | None:
         """Grab a frame from `source` (it is taken to show game time `t`) and track it."""
@@ -185,6 +186,8 @@ class FaceTracking:
         if frame is None:  # camera gone or reconnecting: the face goes unseen
             self.moving = None
             return self.tracker.update([], t)
+        if self.on_frame is not None:
+            self.on_frame(frame, t)
         return self.track(frame, t)
 
     def track(self, frame: np.ndarray, t: float) -> FaceTarget | None:
@@ -215,15 +218,18 @@ async def run_face_tracking(
     clock: Clock,
     publish: Callable[[FaceTarget], None],
     publish_motion: Callable[[BodyMotion], None] | None = None,
+    on_frame: Callable[[np.ndarray, float], None] | None = None,
 ) -> None:
     """Track faces from `source` until cancelled, publishing every FaceTarget (a latest-value signal)
-    and, to `publish_motion`, the bodies seen moving.
+    and, to `publish_motion`, the bodies seen moving; `on_frame(frame, t)` sees every frame grabbed
+    (in the worker thread: the session recorder, which must not block).
 
     One frame per 1/fps game seconds on absolute deadlines of `clock`; grabbing and detection run
     in a worker thread, so the loop never blocks. When the work takes longer than a period (a slow
     CPU, or a sped-up clock) frames are skipped, never queued. Owns `source`: closes it on exit.
     """
     tracking = await asyncio.to_thread(FaceTracking, config)  # loading the cascade would stall the loop
+    tracking.on_frame = on_frame
     logger.info(
         "face tracking: %d×%d at %.0f fps, detection at scale %.2f (faces from %.0f px)",
         config.width, config.height, config.fps, config.detect_scale, tracking.detector.min_face_px,

@@ -1,0 +1,215 @@
+"""The session recorder: camera frames and sound in, one video file and `video_frames.csv` out, written by
+its own thread so that the event loop (and the face tracker's worker) never waits for the encoder or
+the disk.
+
+`frame()` and `sound()` only queue (a full queue drops the frame and counts it: the tracker is never
+held up). The thread opens the file at the first frame's size — what the camera gives, whatever was
+asked — and encodes each frame at its session time, one `frame,t_s` row per frame in the CSV. Every
+second it checks the disk: below `min_free_mb` it stops the recording first (one log line; the file
+stays playable, the session goes on), as it does when a write fails (a full disk, a removed drive).
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import queue
+import shutil
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+import cv2
+import numpy as np
+
+from avantsatie.config import RecordingConfig
+from avantsatie.recording.encoder import VideoFile, video_name
+
+logger = logging.getLogger(__name__)
+
+FRAMES_FILE = "video_frames.csv"
+QUEUE_S = 2.0  # frames waiting for the encoder, in seconds of camera time, before new ones are dropped
+DISK_CHECK_S = 1.0  # session seconds between free-space checks
+_STOP = None
+
+
+def free_bytes(path: Path) -> int:
+    """Free space on the disk holding `path`."""
+    return shutil.disk_usage(path).free
+
+
+@dataclass(frozen=True, slots=True)
+class RecordingSummary:
+    """What a session's recording holds (the `recording` event): frames, drops, and why it stopped early."""
+
+    file: str | None
+    frames: int
+    dropped: int
+    size_px: tuple[int, int] | None
+    duration_s: float
+    sound: bool
+    stopped: str | None  # None: recorded to the session's end
+
+    def as_event(self) -> dict[str, Any]:
+        return {
+            "file": self.file,
+            "frames": self.frames,
+            "dropped": self.dropped,
+            "size_px": list(self.size_px) if self.size_px else None,
+            "duration_s": round(self.duration_s, 3),
+            "sound": self.sound,
+            "stopped": self.stopped,
+        }
+
+
+class SessionRecorder:
+    """Owns one session's video file, its frames CSV and the thread that writes both."""
+
+    def __init__(
+        self,
+        folder: Path,
+        config: RecordingConfig,
+        fps: float,
+        *,
+        sound: bool = False,
+        expected_size: tuple[int, int] | None = None,
+        disk_free: Callable[[Path], int] = free_bytes,
+        queue_s: float = QUEUE_S,
+    ) -> None:
+        self.folder = folder
+        self.config = config
+        self.fps = fps
+        self.sound_wanted = sound
+        self.expected_size = expected_size
+        self.path = folder / video_name(config.codec)
+        self.dropped = 0
+        self.stopped: str | None = None
+        self._disk_free = disk_free
+        self._queue: queue.Queue[tuple[str, np.ndarray, float] | None] = queue.Queue(
+            maxsize=max(4, round(fps * queue_s))
+        )
+        self._file: VideoFile | None = None
+        self._csv: IO[str] | None = None
+        self._early_sound: list[tuple[np.ndarray, float]] = []
+        self._next_check_s = 0.0
+        self._done = False
+        self._thread = threading.Thread(target=self._write, name=f"recorder {folder.name}", daemon=True)
+        self._thread.start()
+
+    # ---- producers (any thread) -----------------------------------------------------------------
+    def frame(self, bgr: np.ndarray, t_s: float) -> None:
+        """A camera frame taken at session time `t_s` (queued; dropped and counted when the queue is full)."""
+        self._put(("v", bgr, t_s))
+
+    def sound(self, samples: np.ndarray, t_s: float) -> None:
+        """Mono samples (the encoder's rate) that began at session time `t_s`."""
+        if self.sound_wanted:
+            self._put(("a", samples, t_s))
+
+    def _put(self, item: tuple[str, np.ndarray, float]) -> None:
+        if self.stopped is not None or self._done:
+            return
+        try:
+            self._queue.put_nowait(item)
+        except queue.Full:
+            self.dropped += item[0] == "v"
+
+    def close(self) -> RecordingSummary:
+        """Write what is queued, finish the file, end the thread; what was recorded."""
+        if not self._done:
+            self._done = True
+            self._queue.put(_STOP)
+            self._thread.join()
+        file = self._file
+        return RecordingSummary(
+            file=self.path.name if file is not None else None,
+            frames=file.frames if file is not None else 0,
+            dropped=self.dropped,
+            size_px=file.size if file is not None else None,
+            duration_s=file.duration_s if file is not None else 0.0,
+            sound=file is not None and file.has_sound,
+            stopped=self.stopped,
+        )
+
+    # ---- the writer thread ------------------------------------------------------------------------
+    def _write(self) -> None:
+        try:
+            while (item := self._queue.get()) is not _STOP:
+                if self.stopped is None:
+                    self._handle(*item)
+        finally:
+            self._finish()
+
+    def _handle(self, kind: str, data: np.ndarray, t_s: float) -> None:
+        try:
+            if kind == "a":
+                if self._file is None:
+                    self._early_sound.append((data, t_s))
+                else:
+                    self._file.sound(data, t_s)
+                return
+            if t_s >= self._next_check_s:
+                self._next_check_s = t_s + DISK_CHECK_S
+                free_mb = self._disk_free(self.folder) / 1e6
+                if free_mb < self.config.min_free_mb:
+                    self._stop(
+                        f"the disk has {free_mb:.0f} MB free (under [recording] min_free_mb ="
+                        f" {self.config.min_free_mb:g})"
+                    )
+                    return
+            if self._file is None:
+                self._open(data)
+            self._add(data, t_s)
+        except (OSError, ValueError) as err:  # PyAV's errors are OSErrors (ENOSPC) or ValueErrors
+            self._stop(f"writing {self.path.name} failed: {err}")
+
+    def _open(self, first: np.ndarray) -> None:
+        height, width = first.shape[:2]
+        if self.expected_size is not None and (width, height) != self.expected_size:
+            logger.warning(
+                "recording: the camera gives %d×%d frames (asked for %d×%d): recording those",
+                width, height, *self.expected_size,
+            )  # fmt: skip
+        self._file = VideoFile(
+            self.path,
+            self.config.codec,
+            (width, height),
+            fps=self.fps,
+            quality=self.config.quality,
+            audio=self.sound_wanted,
+        )
+        self._csv = open(self.folder / FRAMES_FILE, "w", encoding="utf-8", newline="")  # noqa: SIM115
+        csv.writer(self._csv, lineterminator="\n").writerow(["frame", "t_s"])
+        logger.info("recording %s at %d×%d", self.path, *self._file.size)
+        for samples, t in self._early_sound:
+            self._file.sound(samples, t)
+        self._early_sound.clear()
+
+    def _add(self, bgr: np.ndarray, t_s: float) -> None:
+        file, rows = self._file, self._csv
+        assert file is not None and rows is not None
+        width, height = file.size
+        if bgr.shape[1] < width or bgr.shape[0] < height or bgr.shape[1] > width + 1 or bgr.shape[0] > height + 1:
+            bgr = cv2.resize(bgr, (width, height), interpolation=cv2.INTER_AREA)  # the camera changed size
+        if file.frame(bgr, t_s):
+            rows.write(f"{file.frames - 1},{t_s:.4f}\n")  # its index in the file (after a black lead frame)
+
+    def _stop(self, reason: str) -> None:
+        self.stopped = reason
+        logger.error("recording stopped (the session goes on): %s", reason)
+        self._finish()
+
+    def _finish(self) -> None:
+        for close in (self._file.close if self._file is not None else None, self._csv_close):
+            if close is None:
+                continue
+            try:
+                close()
+            except (OSError, ValueError) as err:
+                logger.warning("recording: closing %s: %s", self.path.name, err)
+
+    def _csv_close(self) -> None:
+        if self._csv is not None:
+            self._csv.close()
