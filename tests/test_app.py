@@ -20,7 +20,7 @@ RUN = ["run", "--sim", "--headless", "--autoplay", "trial-and-error", "--seed", 
 
 def final_torque(folder: Path) -> list[str]:
     """The torque state of every simulated servo in the last frame they received."""
-    lines = (folder / "sim_servo_goals.csv").read_text(encoding="utf-8").splitlines()
+    lines = (folder / "servo_goals.csv").read_text(encoding="utf-8").splitlines()
     header, last = lines[0].split(","), lines[-1].split(",")
     return [v for h, v in zip(header, last, strict=True) if h.endswith("_torque")]
 
@@ -117,7 +117,8 @@ def test_servo_port_selects_the_real_bus_and_missing_servos_stop_before_the_game
     folder = next(p for p in tmp_path.iterdir() if p.is_dir())
     types = [e["type"] for e in read_events(folder)]
     assert "game_start" not in types and types[-1] == "session_end"
-    assert not (folder / "sim_servo_goals.csv").exists()  # the real bus, not the simulated twin
+    goals = (folder / "servo_goals.csv").read_text(encoding="utf-8").splitlines()[1:]
+    assert all(",nan," in row for row in goals)  # no joint was ever commanded (torque off, at most)
 
 
 @pytest.mark.slow

@@ -22,7 +22,7 @@ SETTLE_S = (0.9, 1.8)  # after a guess: the expression has blended in (before th
 
 
 def goal_frames(folder: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    with open(folder / "sim_servo_goals.csv", encoding="utf-8") as f:
+    with open(folder / "servo_goals.csv", encoding="utf-8") as f:
         rows = list(csv.reader(f))
     header, data = rows[0], np.array(rows[1:], dtype=float)
     n = sum(1 for h in header if h.endswith("_rad"))

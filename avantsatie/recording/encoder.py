@@ -73,6 +73,7 @@ class VideoFile:
             self._audio.layout = "mono"
         self._last_ms = -1
         self._closed = False
+        self._sound_shift: int | None = None
         self._samples = 0  # sound written, in samples from t = 0
         self._audio_frame = 960 if codec == "vp9" else 1024  # Opus takes 20 ms frames, AAC 1024 samples
         self._pending = np.zeros(0, dtype=np.float32)
@@ -129,7 +130,18 @@ class VideoFile:
         frame.pts, frame.time_base = self._samples, fractions.Fraction(1, AUDIO_RATE_HZ)
         self._samples += len(block)
         for packet in self._audio.encode(frame):
-            self._container.mux(packet)
+            self._mux_sound(packet)
+
+    def _mux_sound(self, packet: Any) -> None:
+        """The encoder's priming (AAC 1024 samples, Opus 312) starts before 0: shifted to 0 rather than
+        letting the muxer shift every track by it (the pictures' times would then be off by 21 ms; the
+        sound is late by as much instead, far under what a viewer notices)."""
+        if self._sound_shift is None:
+            self._sound_shift = max(0, -(packet.pts or 0))
+        if self._sound_shift and packet.pts is not None:
+            packet.pts += self._sound_shift
+            packet.dts = (packet.dts if packet.dts is not None else packet.pts - self._sound_shift) + self._sound_shift
+        self._container.mux(packet)
 
     def close(self) -> None:
         """Flush the encoders and finish the file (idempotent)."""
@@ -143,7 +155,7 @@ class VideoFile:
                     block[: len(self._pending)] = self._pending
                     self._encode_sound(block)
                 for packet in self._audio.encode(None):
-                    self._container.mux(packet)
+                    self._mux_sound(packet)
             for packet in self._video.encode(None):
                 self._container.mux(packet)
         finally:

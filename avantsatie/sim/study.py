@@ -11,7 +11,7 @@ The face the robot tracks is the player's true head (the camera and its detector
 simulated study: 30 detections a second would cost more than the rest of the session together);
 `senses=` swaps that for other senses (sim/tracking.py: the simulated camera and the real detector).
 Sessions run in worker processes (one per core by default) and write session folders like real ones,
-with `sim_world.csv` (the player's head and gaze) and `sim_servo_goals.csv` (the joint commands).
+with `sim_world.csv` (the player's head and gaze) and `servo_goals.csv` (the joint commands).
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from typing import Any, Protocol
 
 from avantsatie.clock import Clock, ManualClock
 from avantsatie.config import Condition, Config
-from avantsatie.devices.servos.goal_log import write_goal_log
+from avantsatie.devices.servos.goal_log import SERVO_GOALS_FILE, GoalLog
 from avantsatie.devices.servos.sim import SimServoBus
 from avantsatie.game.measures import LevelMeasures
 from avantsatie.game.runner import GameRunner
@@ -225,11 +225,12 @@ async def simulate_session(
         servos = bus.peer
         assert isinstance(servos, SimServoBus)
         world.attach_servos(servos)
+        goals = GoalLog(clock.now, len(config.robot.joints))
 
         controller = Controller.for_condition(
             config,
             condition,
-            bus,
+            goals.sink(bus),
             clock,
             intent.get,
             sensed.face,
@@ -259,6 +260,7 @@ async def simulate_session(
                 game_task.cancel()
             await asyncio.gather(game_task, return_exceptions=True)
             await bus.close()
+            goals.torque_off([i in set(bus.torque_off_unconfirmed) for i in bus.servo_ids])
             session.write("controller_stats", clock.now(), **controller.stats.summary())
             player = world.player
             learned = player is not None and player.reads_robot and player.learner.trusted
@@ -271,9 +273,7 @@ async def simulate_session(
                 player_learned_hints=learned,
             )
             world.write_csv(session.folder / "sim_world.csv")
-            write_goal_log(
-                session.folder / "sim_servo_goals.csv", [j.name for j in config.robot.joints], servos.goal_log
-            )
+            goals.write(session.folder / SERVO_GOALS_FILE, [j.name for j in config.robot.joints])
             session.close()
         return SimulatedSession(
             condition,

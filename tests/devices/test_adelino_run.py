@@ -62,7 +62,7 @@ def test_the_game_plays_to_the_end_on_the_simulated_board(
     # busy machine trips it (counted), and a long starvation may take the robot offline (said, and the game
     # goes on). The timing claim — no trip, no offline — is the real-time test's below.
     assert stopped["parked"] is True or offline, (offline, stopped)
-    rows = (folder / "sim_servo_goals.csv").read_text().splitlines()
+    rows = (folder / "servo_goals.csv").read_text().splitlines()
     assert len(rows) > 100  # the board followed the controller all game
 
 
