@@ -138,7 +138,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--no-video",
         action="store_true",
-        help="film no session of this run, whatever [recording] video says (servo_goals.csv is still written)",
+        help="film no session of this run, whatever [recording] video says (servo_goals.csv is still"
+        " written)",
     )
     add_study_parser(sub)
     add_sessions_parser(sub)

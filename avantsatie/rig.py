@@ -95,6 +95,7 @@ class RobotRig:
             park_filter=self.config.robot.filter,
         )
         await self.bus.start()
+        assert self.bus is not None
         self.controller = Controller.for_condition(
             self.config,
             self.condition,

@@ -62,14 +62,22 @@ class VideoFile:
         gop = str(max(1, round(fps * KEYFRAME_S)))
         if codec == "h264":
             preset = "ultrafast" if fast else "veryfast"
-            # No B-frames: with them the fragmented MP4 shifts every time by the first frame gap (no edit list).
+            # No B-frames: with them the fragmented MP4 shifts every time by the first frame's gap.
             stream.options = {"preset": preset, "crf": str(min(51, quality)), "g": gop, "bf": "0"}
         else:  # real-time VP9: constant quality, the fastest speed setting
-            stream.options = {"deadline": "realtime", "cpu-used": "8", "crf": str(quality), "b": "0", "g": gop}
+            stream.options = {
+                "deadline": "realtime",
+                "cpu-used": "8",
+                "crf": str(quality),
+                "b": "0",
+                "g": gop,
+            }
         self._video: Any = stream
         self._audio: Any = None
         if audio:
-            self._audio = self._container.add_stream("aac" if codec == "h264" else "libopus", rate=AUDIO_RATE_HZ)
+            self._audio = self._container.add_stream(
+                "aac" if codec == "h264" else "libopus", rate=AUDIO_RATE_HZ
+            )
             self._audio.layout = "mono"
         self._last_ms = -1
         self._closed = False
@@ -140,7 +148,9 @@ class VideoFile:
             self._sound_shift = max(0, -(packet.pts or 0))
         if self._sound_shift and packet.pts is not None:
             packet.pts += self._sound_shift
-            packet.dts = (packet.dts if packet.dts is not None else packet.pts - self._sound_shift) + self._sound_shift
+            packet.dts = (
+                packet.dts if packet.dts is not None else packet.pts - self._sound_shift
+            ) + self._sound_shift
         self._container.mux(packet)
 
     def close(self) -> None:

@@ -191,7 +191,12 @@ class SessionRecorder:
         file, rows = self._file, self._csv
         assert file is not None and rows is not None
         width, height = file.size
-        if bgr.shape[1] < width or bgr.shape[0] < height or bgr.shape[1] > width + 1 or bgr.shape[0] > height + 1:
+        if (
+            bgr.shape[1] < width
+            or bgr.shape[0] < height
+            or bgr.shape[1] > width + 1
+            or bgr.shape[0] > height + 1
+        ):
             bgr = cv2.resize(bgr, (width, height), interpolation=cv2.INTER_AREA)  # the camera changed size
         if file.frame(bgr, t_s):
             rows.write(f"{file.frames - 1},{t_s:.4f}\n")  # its index in the file (after a black lead frame)

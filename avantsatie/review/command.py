@@ -39,7 +39,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         type=Path,
         default=None,
         metavar="FILE",
-        help="the configuration the session ran with (default: ./config.toml if present, else the packaged one)",
+        help="the configuration the session ran with (default: ./config.toml if present, else the"
+        " packaged one)",
     )
     review.add_argument("--lang", choices=["en", "pt"], default=None, help="language of the drawn screens")
 
@@ -54,7 +55,9 @@ def cmd_review(args: argparse.Namespace, load: Callable[[], tuple[Config, tuple[
 
     folder: Path = args.session
     if not (folder / "events.jsonl").is_file():
-        return _error(f"{folder}: no events.jsonl (expected a session folder, e.g. sessions/<date>_<id>_<cond>)")
+        return _error(
+            f"{folder}: no events.jsonl (expected a session folder, e.g. sessions/<date>_<id>_<cond>)"
+        )
     if not 1.0 <= args.fps <= 60.0:
         return _error(f"--fps: {args.fps:g} (expected 1 to 60)")
     if not 320 <= args.width <= 3840:
@@ -91,6 +94,7 @@ def write_review(
     language: str | None,
 ) -> Path:
     """The page and its videos in `out`; the page's path."""
+    from avantsatie.recording.encoder import Codec
     from avantsatie.review.page import Clip, review_html
     from avantsatie.review.render import headless, render_robot, render_screens
     from avantsatie.review.screens import replay_screens
@@ -109,7 +113,7 @@ def write_review(
         clips.append(Clip(target.name, "webcam", WEBCAM_MIME[webcam.suffix]))
     else:
         notes.append("not filmed")
-    codec = "vp9" if webcam is not None and webcam.suffix == ".webm" else "h264"
+    codec: Codec = "vp9" if webcam is not None and webcam.suffix == ".webm" else "h264"
     suffix = ".webm" if codec == "vp9" else ".mp4"
     if (folder / "servo_goals.csv").is_file():
         render_robot(

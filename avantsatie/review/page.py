@@ -80,7 +80,8 @@ lead.addEventListener('pause', () => videos.slice(1).forEach(v => v.pause()));
 lead.addEventListener('seeked', () => { for (const v of videos.slice(1)) v.currentTime = lead.currentTime; });
 lead.addEventListener('timeupdate', () => {
   for (const v of videos.slice(1))
-    if (Math.abs(v.currentTime - lead.currentTime) > 0.15 && lead.currentTime < v.duration) v.currentTime = lead.currentTime;
+    if (Math.abs(v.currentTime - lead.currentTime) > 0.15 && lead.currentTime < v.duration)
+      v.currentTime = lead.currentTime;
   show(lead.currentTime);
 });
 window.review = {seek, videos, items};
@@ -91,7 +92,8 @@ def review_html(title: str, subtitle: str, clips: Sequence[Clip], items: Sequenc
     """The page: the clips side by side (the first leads), the guess bar, and the clickable events."""
     figures = "\n".join(
         f'<figure><video preload="auto" muted playsinline src="{html.escape(c.file)}"'
-        f' data-title="{html.escape(c.title)}"></video><figcaption>{html.escape(c.title)}</figcaption></figure>'
+        f' data-title="{html.escape(c.title)}"></video>'
+        f"<figcaption>{html.escape(c.title)}</figcaption></figure>"
         for c in clips
     )
     events = json.dumps([i.as_dict() for i in items]).replace("</", "<\\/")

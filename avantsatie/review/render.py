@@ -65,7 +65,9 @@ def _player_positions(folder: Path, events: Sequence[dict[str, Any]], config: Co
     layout = KeyLayout(config.piano)
     times, places = [], []
     for e in events:
-        note = e.get("played", e.get("note")) if e.get("type") in ("guess", "start_key", "repeat_note") else None
+        note = (
+            e.get("played", e.get("note")) if e.get("type") in ("guess", "start_key", "repeat_note") else None
+        )
         if note is not None and int(note) in layout.notes:
             x, _, z = layout.center_m(int(note))
             times.append(float(e["t"]))
@@ -98,10 +100,14 @@ def render_robot(
         raise ValueError(
             f"{folder / 'servo_goals.csv'}: {len(names)} joints (expected the config's {len(rest)})"
         )
-    pose = _Held(times, [tuple(rest[j] if math.isnan(a) else a for j, a in enumerate(row)) for row in angles], rest)
+    pose = _Held(
+        times, [tuple(rest[j] if math.isnan(a) else a for j, a in enumerate(row)) for row in angles], rest
+    )
     robot = [e for e in events if e.get("type") == "robot"]
     expression = _Held(
-        [float(e["t"]) for e in robot], [Expression(e.get("expression", "neutral")) for e in robot], Expression.NEUTRAL
+        [float(e["t"]) for e in robot],
+        [Expression(e.get("expression", "neutral")) for e in robot],
+        Expression.NEUTRAL,
     )
     notes = [
         (float(e["t"]), int(e.get("played", e.get("note", 0))))
@@ -120,7 +126,9 @@ def render_robot(
         size,
         fps,
         end_s,
-        lambda t: _draw_robot(view, surface, RobotViewState, pose, player, expression, notes, note_times, condition, t),
+        lambda t: _draw_robot(
+            view, surface, RobotViewState, pose, player, expression, notes, note_times, condition, t
+        ),
         progress,
     )
 

@@ -2,8 +2,9 @@
 
 The game is a pure state machine (game/state.py): fed the same notes at the same session times, with its
 timers fired when it asked for them, it shows the same screens. The screens it shows are checked against
-the `screen` events the session logged (and shown at their logged times); should they differ (the pieces or the game's settings changed
-since), the logged ones are used as they are (their level, part, note and highlight, without the notes).
+the `screen` events the session logged (and shown at their logged times); should they differ (the
+pieces or the game's settings changed since), the logged ones are used as they are (their level, part,
+note and highlight, without the notes).
 """
 
 from __future__ import annotations
@@ -37,7 +38,9 @@ def _key(state: ScreenState) -> tuple[Any, ...]:
     return (state.kind.value, state.level, state.part, state.note_number, state.highlight)
 
 
-def replay_screens(events: Sequence[dict[str, Any]], config: Config, pieces: tuple[Piece, ...]) -> list[Shown]:
+def replay_screens(
+    events: Sequence[dict[str, Any]], config: Config, pieces: tuple[Piece, ...]
+) -> list[Shown]:
     """The screens in time order (the start screen from 0 s), with the device overlays of the time."""
     logged = [(float(e["t"]), e) for e in events if e.get("type") == "screen"]
     replayed = _play_again(events, config, pieces)
@@ -78,9 +81,12 @@ def _play_again(
         condition = Condition(str(start.get("condition", session.get("condition", "erik"))))
     except ValueError:
         return []
-    game = Game(pieces, config.game, config.piano, condition, echo_player_notes=config.sound.echo_player_notes)
+    game = Game(
+        pieces, config.game, config.piano, condition, echo_player_notes=config.sound.echo_player_notes
+    )
     shown: list[tuple[float, ScreenState]] = []
     timer: Schedule | None = None
+    now = float(start["t"])
 
     def run(commands: list[Command]) -> None:
         nonlocal timer
@@ -97,7 +103,6 @@ def _play_again(
             now = due.at_s
             run(game.handle(TimerFired(due.token), now))
 
-    now = float(start["t"])
     run(game.handle(Begin(), now))
     channel = config.piano.channel or 1
     for e in events:
@@ -127,7 +132,9 @@ def _with_status(states: list[tuple[float, ScreenState]], events: Sequence[dict[
             changes.append((float(e["t"]), str(kind), str(e.get("detail") or e.get("reason") or "")))
     out: list[Shown] = []
     status = DeviceStatus()
-    marks = sorted([(t, 0, s) for t, s in states] + [(t, 1, c) for t, *c in changes], key=lambda m: (m[0], m[1]))
+    marks = sorted(
+        [(t, 0, s) for t, s in states] + [(t, 1, c) for t, *c in changes], key=lambda m: (m[0], m[1])
+    )
     state = states[0][1]
     for t, what, value in marks:
         if what == 0:

@@ -50,7 +50,9 @@ def timeline(events: Sequence[dict[str, Any]]) -> list[Item]:
         elif kind in ("game_start", "start_key", "game_over", "session_end"):
             items.append(Item(t, "session", kind.replace("_", " ") + _reason(e)))
         elif kind in ("robot_offline", "piano_disconnected", "piano_connected"):
-            items.append(Item(t, "fault", f"{kind.replace('_', ' ')}: {e.get('reason') or e.get('detail', '')}"))
+            items.append(
+                Item(t, "fault", f"{kind.replace('_', ' ')}: {e.get('reason') or e.get('detail', '')}")
+            )
     return sorted(items, key=lambda item: item.t_s)
 
 

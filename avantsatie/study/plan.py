@@ -109,7 +109,8 @@ def new_plan(
         raise ValueError(f"{n} participants (expected at least 1)")
     video = Consent.UNASKED if video_consent else None
     return [
-        Row(p, c, video=video) for p, c in zip(participant_ids(n), balanced_conditions(n, conditions, seed), strict=True)
+        Row(p, c, video=video)
+        for p, c in zip(participant_ids(n), balanced_conditions(n, conditions, seed), strict=True)
     ]
 
 
@@ -132,7 +133,10 @@ def parse_plan(text: str, source: Path) -> list[Row]:
     if header not in (HEADER, (*HEADER, CONSENT_COLUMN)):
         got = ",".join(lines[0]) if lines else "an empty file"
         raise ConfigError(
-            [f"{source}: line 1: header is {got!r} (expected {','.join(HEADER)}, optionally ,{CONSENT_COLUMN})"]
+            [
+                f"{source}: line 1: header is {got!r}"
+                f" (expected {','.join(HEADER)}, optionally ,{CONSENT_COLUMN})"
+            ]
         )
     rows: list[Row] = []
     seen: set[str] = set()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import threading
 import wave
 from pathlib import Path
@@ -34,7 +35,7 @@ def collect(spec_config: RecordingConfig, seconds: float) -> list[tuple[np.ndarr
 
 
 def joined(blocks: list[tuple[np.ndarray, float]]) -> np.ndarray:
-    for (a, ta), (_, tb) in zip(blocks, blocks[1:], strict=False):
+    for (a, ta), (_, tb) in itertools.pairwise(blocks):
         assert abs(tb - ta - len(a) / AUDIO_RATE_HZ) < 1e-6  # each block begins where the last ended
     return np.concatenate([b for b, _ in blocks])
 

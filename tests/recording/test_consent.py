@@ -67,4 +67,8 @@ def test_the_study_commands(tmp_path: Path) -> None:
     assert done.returncode == 0 and "P002 is filmed (video yes)" in done.stdout
     missing = study("consent", folder, "P009", "no")
     assert missing.returncode == 2 and missing.stderr.count("\n") == 1 and "P009" in missing.stderr
-    assert [r.video for r in StudyPlan.open(Path(folder)).rows()] == [Consent.UNASKED, Consent.YES, Consent.UNASKED]
+    assert [r.video for r in StudyPlan.open(Path(folder)).rows()] == [
+        Consent.UNASKED,
+        Consent.YES,
+        Consent.UNASKED,
+    ]

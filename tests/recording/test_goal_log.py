@@ -38,7 +38,11 @@ async def test_the_log_keeps_what_the_driver_commanded_at_session_times(tmp_path
     assert log.write(path, ["base", "head"]) == 3
     lines = path.read_text().splitlines()
     assert lines[0] == "t_s,base_rad,head_rad,base_torque,head_torque"
-    assert lines[1:] == ["0.0000,0.25000,-0.50000,1,1", "0.0200,1.00000,0.00000,1,1", "0.0200,1.00000,0.00000,0,1"]
+    assert lines[1:] == [
+        "0.0000,0.25000,-0.50000,1,1",
+        "0.0200,1.00000,0.00000,1,1",
+        "0.0200,1.00000,0.00000,0,1",
+    ]
     names, times, angles = read_goal_log(path)
     assert names == ["base", "head"] and times == [0.0, 0.02, 0.02] and angles[1] == (1.0, 0.0)
 

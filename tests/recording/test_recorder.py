@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import itertools
 import logging
 from pathlib import Path
 
@@ -43,13 +44,15 @@ def test_every_frame_is_in_the_file_at_its_session_time(tmp_path: Path, codec: s
     assert [t for t, _ in decoded[1:]] == pytest.approx(times, abs=0.0011)  # to the millisecond
     assert rows(tmp_path) == [(k + 1, round(t, 4)) for k, t in enumerate(times)]
     brightness = [float(picture.mean()) for _, picture in decoded[1:]]
-    assert all(b2 > b1 for b1, b2 in zip(brightness, brightness[1:], strict=False))  # in order, none lost
+    assert all(b2 > b1 for b1, b2 in itertools.pairwise(brightness))  # in order, none lost
 
 
 def test_a_camera_without_the_asked_size_is_recorded_at_the_size_it_gives(
     tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
-    recorder = SessionRecorder(tmp_path, RecordingConfig(video=True), FPS, expected_size=(1280, 720), queue_s=QUEUE_S)
+    recorder = SessionRecorder(
+        tmp_path, RecordingConfig(video=True), FPS, expected_size=(1280, 720), queue_s=QUEUE_S
+    )
     with caplog.at_level(logging.WARNING):
         for k in range(5):
             recorder.frame(frame(100, (641, 361)), k / FPS)
@@ -93,7 +96,9 @@ def test_the_sound_is_in_the_same_file_in_sync_with_the_pictures(tmp_path: Path)
         t = 1.0 + k / FPS
         recorder.frame(frame(230 if t >= onset_s else 10), t)
     samples = np.arange(int(1.0 * AUDIO_RATE_HZ), int(4.0 * AUDIO_RATE_HZ))
-    tone = np.where(samples >= onset_s * AUDIO_RATE_HZ, 0.5 * np.sin(2 * np.pi * 440 * samples / AUDIO_RATE_HZ), 0)
+    tone = np.where(
+        samples >= onset_s * AUDIO_RATE_HZ, 0.5 * np.sin(2 * np.pi * 440 * samples / AUDIO_RATE_HZ), 0
+    )
     for i in range(0, len(samples), block):
         recorder.sound(tone[i : i + block].astype(np.float32), samples[i] / AUDIO_RATE_HZ)
     summary = recorder.close()

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import asyncio
 import csv
+import itertools
 import json
 import os
 import subprocess
@@ -72,7 +73,9 @@ def filmed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
 
 
 @pytest.mark.slow
-def test_the_session_folder_holds_the_video_its_frame_times_and_the_servo_goals(filmed: tuple[Path, Path]) -> None:
+def test_the_session_folder_holds_the_video_its_frame_times_and_the_servo_goals(
+    filmed: tuple[Path, Path],
+) -> None:
     _, folder = filmed
     events = read_events(folder)
     recording = next(e for e in events if e["type"] == "recording")
@@ -82,7 +85,7 @@ def test_the_session_folder_holds_the_video_its_frame_times_and_the_servo_goals(
         rows = [(int(i), float(t)) for i, t in list(csv.reader(f))[1:]]
     end_s = events[-1]["t"]
     times = [t for _, t in rows]
-    assert len(rows) > 50 and all(0 < a < b <= end_s for a, b in zip(times, times[1:], strict=False))
+    assert len(rows) > 50 and all(0 < a < b <= end_s for a, b in itertools.pairwise(times))
     decoded = decoded_frames(folder / "video.mp4")
     file_times = [t for t, _ in decoded[1:]]
     assert file_times == pytest.approx(times, abs=0.0011)  # the file's time is the session's (to the ms)
@@ -99,7 +102,9 @@ def test_review_writes_the_page_and_its_videos_and_refuses_a_folder_without_a_se
 ) -> None:
     config, folder = filmed
     out = tmp_path / "review"
-    done = program("review", str(folder), "--out", str(out), "--config", str(config), "--fps", "5", "--width", "480")
+    done = program(
+        "review", str(folder), "--out", str(out), "--config", str(config), "--fps", "5", "--width", "480"
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     assert {p.name for p in out.iterdir()} == {"review.html", "webcam.mp4", "robot.mp4", "screen.mp4"}
     page = (out / "review.html").read_text(encoding="utf-8")
@@ -152,7 +157,8 @@ async def _browse(page_path: Path, t: float) -> dict[str, Any]:
             info = await page.evaluate(
                 """async () => {
                   const vs = window.review.videos;
-                  const r = {count: vs.length, durations: vs.map(v => v.duration), first: vs[0].dataset.title};
+                  const r = {count: vs.length, durations: vs.map(v => v.duration),
+                             first: vs[0].dataset.title};
                   await vs[0].play();
                   await new Promise(res => setTimeout(res, 1500));
                   vs[0].pause();

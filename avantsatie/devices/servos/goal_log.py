@@ -119,7 +119,9 @@ def read_goal_log(path: Path) -> tuple[list[str], list[float], list[tuple[float,
     with open(path, encoding="utf-8", newline="") as f:
         rows = list(csv.reader(f))
     if not rows or rows[0][:1] != ["t_s"]:
-        raise ValueError(f"{path}: line 1: header {rows[0] if rows else 'missing'} (expected t_s,<joint>_rad…)")
+        raise ValueError(
+            f"{path}: line 1: header {rows[0] if rows else 'missing'} (expected t_s,<joint>_rad…)"
+        )
     names = [h.removesuffix("_rad") for h in rows[0][1:] if h.endswith("_rad")]
     times: list[float] = []
     angles: list[tuple[float, ...]] = []
