@@ -353,6 +353,8 @@ class App:
         status = plan_status(current.status, game.started, outcome.code)
         completed = game.is_over and not game.abandoned
         now = current.clock.now()
+        if current.recording is not None:
+            current.recording.close(log)  # the video, servo_goals.csv and the `recording` event
         if self.rig is not None and self.rig.controller is not None:
             log.write("controller_stats", now, **self.rig.controller.stats.summary())
         log.write("session_end", now, reason=outcome.reason, exit_code=outcome.code, completed=completed)
@@ -367,8 +369,6 @@ class App:
         )
         if self.world is not None:
             self.world.write_csv(log.folder / "sim_world.csv")
-        if current.recording is not None:
-            current.recording.close(log)  # the video, servo_goals.csv and the `recording` event
         log.close()
         if self.plan is not None and current.row is not None:
             self.plan.finish(current.participant, status)
