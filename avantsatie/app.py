@@ -354,7 +354,7 @@ class App:
         completed = game.is_over and not game.abandoned
         now = current.clock.now()
         if current.recording is not None:
-            current.recording.close(log)  # the video, servo_goals.csv and the `recording` event
+            current.recording.close(log, now)  # the video, servo_goals.csv and the `recording` event
         if self.rig is not None and self.rig.controller is not None:
             log.write("controller_stats", now, **self.rig.controller.stats.summary())
         log.write("session_end", now, reason=outcome.reason, exit_code=outcome.code, completed=completed)

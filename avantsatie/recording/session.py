@@ -102,9 +102,9 @@ class SessionRecording:
         """A time of the process clock (a frame's, a sound's) on the session's clock."""
         return self.clock.now() - (self.clock.base.now() - t)
 
-    def close(self, log: SessionLog) -> None:
-        """Finish the video (if any), write servo_goals.csv and the `recording` event."""
-        now = self.clock.now()
+    def close(self, log: SessionLog, now: float) -> None:
+        """Finish the video (if any), write servo_goals.csv and the `recording` event (at session time
+        `now`)."""
         if self.rig is not None:
             self.rig.on_frame = None
         if self.microphone is not None:
