@@ -136,7 +136,8 @@ class KeyGeometry(Model):
         norm = math.sqrt(sum(c * c for c in value))
         if norm < 1e-9:
             raise ValueError("key_direction is a zero vector (expected a direction such as [1, 0, 0])")
-        return tuple(c / norm for c in value)  # type: ignore[return-value]
+        x, y, z = value
+        return (x / norm, y / norm, z / norm)
 
 
 class PianoConfig(Model):
@@ -214,7 +215,7 @@ class ExpressionsConfig(Model):
 
 
 class ErikConfig(Model):
-    """ERIK's hyperparameters (research/erik.md §1.7, §6)."""
+    """ERIK's hyperparameters (docs/erik.md: the error function, project choices)."""
 
     threshold: PositiveFloat = 0.04
     orientation_weight: NonNegativeFloat = 1.0
@@ -231,7 +232,7 @@ class ErikConfig(Model):
 
 
 class FilterConfig(Model):
-    """Per-joint motion-filter limits (Nutty Motion Filter, research/erik.md §1.8) as effective limits."""
+    """Per-joint motion-filter limits (Nutty Motion Filter, docs/erik.md) as effective limits."""
 
     velocity_deg_s: PositiveFloat = 240.0
     acceleration_deg_s2: PositiveFloat = 1500.0
@@ -272,7 +273,7 @@ class NodConfig(Model):
 
 
 class BreathingConfig(Model):
-    """Animacy (research/erik.md §6): per joint, two slow incommensurate sinusoids added to the posture."""
+    """Animacy (docs/erik.md): per joint, two slow incommensurate sinusoids added to the posture."""
 
     enabled: bool = True
     frequencies_hz: tuple[PositiveFloat, PositiveFloat] = (0.25, 0.41)
@@ -436,6 +437,16 @@ class ServosConfig(Model):
                 f" (expected each [[servos.joints]] with {expected})"
             )
         return self
+
+    @property
+    def dynamixel_joints(self) -> tuple[ServoJointConfig, ...]:
+        """The joints as Dynamixel servos (protocol "dynamixel": the validator made them all so)."""
+        return tuple(j for j in self.joints if isinstance(j, ServoJointConfig))
+
+    @property
+    def adelino_joints(self) -> tuple[AdelinoJointConfig, ...]:
+        """The joints as the board's calibrated channels (protocol "adelino")."""
+        return tuple(j for j in self.joints if isinstance(j, AdelinoJointConfig))
 
 
 class CameraConfig(Model):

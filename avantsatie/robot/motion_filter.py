@@ -1,4 +1,4 @@
-"""The Nutty Motion Filter (research/erik.md §1.8), one per joint, with a hard safety envelope.
+"""The Nutty Motion Filter (docs/erik.md), one per joint, with a hard safety envelope.
 
 Two stages per joint and per tick:
 
@@ -6,7 +6,7 @@ Two stages per joint and per tick:
    set-point in one tick", passed through the stabiliser H(σ, ρ) (which suppresses small
    velocities, so tracker noise does not make the robot twitch), then jerk → acceleration →
    velocity, each through the soft limiter λ(x, k) = (k/2)·tanh(x/(k/2)). λ saturates at k/2, so
-   it is given twice the effective limits (research/erik.md §6).
+   it is given twice the effective limits (docs/erik.md, project choices).
 2. **Envelope** — the NMF's soft limiters do not bound the output's finite differences exactly, and
    nothing in it knows about joint ranges, so the chosen acceleration is then projected onto the
    set of accelerations from which the joint can still always stop: |jerk| ≤ J, |acc| ≤ A,
@@ -30,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from avantsatie.config import FilterConfig
+from avantsatie.robot.arrays import Floats
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -116,7 +117,7 @@ def _js_preset(
     )
 
 
-# The author's JS presets (research/erik.md §1.8): σ, ρ | V, A, J as passed to λ | order. All but
+# The author's JS presets (docs/erik.md): σ, ρ | V, A, J as passed to λ | order. All but
 # "pendular" (whose point is the swing) keep the envelope's stop-on-the-set-point guard.
 PRESETS: dict[str, FilterParams] = {
     "slow": _js_preset(1.0, 0.0, 40.0, 10.0, 100.0, 1),
@@ -332,10 +333,10 @@ class MotionFilter:
     def __init__(
         self,
         params: FilterParams | Sequence[FilterParams],
-        min_rad: Sequence[float],
-        max_rad: Sequence[float],
+        min_rad: Floats,
+        max_rad: Floats,
         dt_s: float,
-        initial_rad: Sequence[float],
+        initial_rad: Floats,
     ) -> None:
         count = len(min_rad)
         if len(max_rad) != count or len(initial_rad) != count:
@@ -356,17 +357,17 @@ class MotionFilter:
     def from_config(
         cls,
         config: FilterConfig,
-        min_rad: Sequence[float],
-        max_rad: Sequence[float],
+        min_rad: Floats,
+        max_rad: Floats,
         rate_hz: float,
-        initial_rad: Sequence[float],
+        initial_rad: Floats,
     ) -> MotionFilter:
         return cls(FilterParams.from_config(config), min_rad, max_rad, 1.0 / rate_hz, initial_rad)
 
     def __len__(self) -> int:
         return len(self.joints)
 
-    def step(self, setpoint_rad: Sequence[float]) -> FloatArray:
+    def step(self, setpoint_rad: Floats) -> FloatArray:
         """One tick towards the set-points; returns the new joint positions."""
         if len(setpoint_rad) != len(self.joints):
             raise ValueError(
@@ -374,7 +375,7 @@ class MotionFilter:
             )
         return np.array([f.step(s) for f, s in zip(self.joints, setpoint_rad, strict=True)])
 
-    def reset(self, position_rad: Sequence[float]) -> None:
+    def reset(self, position_rad: Floats) -> None:
         for f, x in zip(self.joints, position_rad, strict=True):
             f.reset(x)
 
@@ -386,9 +387,7 @@ class MotionFilter:
     def velocity_rad_s(self) -> FloatArray:
         return np.array([f.velocity for f in self.joints])
 
-    def at_rest_on(
-        self, target_rad: Sequence[float], tolerance_rad: float, speed_rad_s: float = 1e-3
-    ) -> bool:
+    def at_rest_on(self, target_rad: Floats, tolerance_rad: float, speed_rad_s: float = 1e-3) -> bool:
         """Whether every joint is within `tolerance_rad` of its target and slower than `speed_rad_s`."""
         return all(
             abs(f.position - t) <= tolerance_rad and abs(f.velocity) <= speed_rad_s

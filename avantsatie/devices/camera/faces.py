@@ -1,6 +1,6 @@
 """Faces in webcam frames: OpenCV's Haar frontal-face cascade, run on a downscaled grey frame.
 
-opencv-python-headless < 5 ships the cascade (OpenCV 5 removed it, research/ecosystem.md §2). Its
+opencv-python-headless < 5 ships the cascade (OpenCV 5 removed it, docs/dependencies.md). Its
 smallest face is its 24 × 24 window, so running it on the frame scaled by `scale` is both what
 makes it fast and what bounds the faces it can see: at least 24 / scale pixels of the full frame
 (30 px at the default 0.8). The whole-frame search goes by octaves: OpenCV's detectMultiScale
@@ -20,6 +20,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -183,7 +184,7 @@ class FaceDetector:
             small = grey
         sx, sy = small.shape[1] / width, small.shape[0] / height
         min_side = max(self.window_px, math.floor(min_px * sx))
-        kwargs: dict[str, object] = {"minSize": (min_side, min_side)}
+        kwargs: dict[str, Any] = {"minSize": (min_side, min_side)}
         if max_px is not None:
             max_side = max(min_side, math.ceil(max_px * sx))
             kwargs["maxSize"] = (max_side, max_side)
