@@ -126,8 +126,11 @@ def main() -> None:
         print(f"{'recording':<10} {'ticks':>6} {'missed':>7} {'p99 jitter':>11} {'CPU s':>6} {'frames':>7}"
               f" {'dropped':>7} {'fps':>5} {'MB/min':>7}")  # fmt: skip
         for name, r in (("off", off), ("on", on)):
-            print(f"{name:<10} {r['ticks']:>6.0f} {r['missed']:>7.0f} {r['p99_ms']:>8.2f} ms {r['cpu_s']:>6.1f}"
-                  f" {r['frames']:>7.0f} {r['dropped']:>7.0f} {r.get('fps', 0):>5.1f} {r.get('mb_per_min', 0):>7.2f}")  # fmt: skip
+            fps, mb = r.get("fps", 0.0), r.get("mb_per_min", 0.0)
+            print(
+                f"{name:<10} {r['ticks']:>6.0f} {r['missed']:>7.0f} {r['p99_ms']:>8.2f} ms"
+                f" {r['cpu_s']:>6.1f} {r['frames']:>7.0f} {r['dropped']:>7.0f} {fps:>5.1f} {mb:>7.2f}"
+            )
         extra_cpu_ms = (on["cpu_s"] - off["cpu_s"]) / max(1, on["frames"]) * 1000.0
         print(f"recording's CPU per frame (on − off, whole process): {extra_cpu_ms:.1f} ms")
         fps = 30.0
