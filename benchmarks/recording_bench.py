@@ -10,7 +10,7 @@ Part 2, the encoder alone on webcam-like pictures (a photograph panned across a 
 sensor noise, 30 fps; the simulated camera's flat colours compress far better than a room does): CPU
 per frame and size per minute, H.264 and VP9.
 
-    python benchmarks/recording_bench.py [--seconds 60]
+    python benchmarks/recording_bench.py [--seconds 60] [--camera 1280x720]
 """
 
 from __future__ import annotations
@@ -38,10 +38,11 @@ ENV = {
 }
 
 
-def run_session(root: Path, video: bool, seconds: float) -> dict[str, float]:
+def run_session(root: Path, video: bool, seconds: float, camera: tuple[int, int]) -> dict[str, float]:
     text = DEFAULT_CONFIG.read_text(encoding="utf-8")
     text = text.replace("\nvideo = false", f"\nvideo = {'true' if video else 'false'}")
     text = text.replace('\naudio_device = ""', '\naudio_device = "default"')
+    text = text.replace("width = 1280\nheight = 720\n", f"width = {camera[0]}\nheight = {camera[1]}\n")
     config = root / f"config-{video}.toml"
     text = text.replace(
         'scores_dir = "assets/scores"', f'scores_dir = "{DEFAULT_CONFIG.parent / "assets/scores"}"'
@@ -115,13 +116,18 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--seconds", type=float, default=60.0, help="real seconds per session (default 60)")
+    parser.add_argument(
+        "--camera", default="1280x720", metavar="WxH", help="the camera's size (default 1280x720)"
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
-        off = run_session(root, False, args.seconds)
-        on = run_session(root, True, args.seconds)
+        width, height = (int(v) for v in args.camera.lower().split("x"))
+        off = run_session(root, False, args.seconds, (width, height))
+        on = run_session(root, True, args.seconds, (width, height))
         print(
-            f"Whole program, {args.seconds:.0f} s real time each, simulated camera 1280x720 at 30 fps, 50 Hz"
+            f"Whole program, {args.seconds:.0f} s real time each,"
+            f" simulated camera {args.camera} at 30 fps, 50 Hz"
         )
         print(f"{'recording':<10} {'ticks':>6} {'missed':>7} {'p99 jitter':>11} {'CPU s':>6} {'frames':>7}"
               f" {'dropped':>7} {'fps':>5} {'MB/min':>7}")  # fmt: skip
