@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
+import av
 import cv2
 import numpy as np
 
@@ -138,7 +139,10 @@ class SessionRecorder:
         try:
             while (item := self._queue.get()) is not _STOP:
                 if self.stopped is None:
-                    self._handle(*item)
+                    try:
+                        self._handle(*item)
+                    except Exception as err:  # whatever it is, the session goes on without its video
+                        self._stop(f"the encoder failed: {type(err).__name__}: {err}")
         finally:
             self._finish()
 
@@ -162,7 +166,7 @@ class SessionRecorder:
             if self._file is None:
                 self._open(data)
             self._add(data, t_s)
-        except (OSError, ValueError) as err:  # PyAV's errors are OSErrors (ENOSPC) or ValueErrors
+        except (OSError, ValueError, av.FFmpegError) as err:  # a full disk is an OSError (ENOSPC)
             self._stop(f"writing {self.path.name} failed: {err}")
 
     def _open(self, first: np.ndarray) -> None:
@@ -212,7 +216,7 @@ class SessionRecorder:
                 continue
             try:
                 close()
-            except (OSError, ValueError) as err:
+            except (OSError, ValueError, av.FFmpegError) as err:
                 logger.warning("recording: closing %s: %s", self.path.name, err)
 
     def _csv_close(self) -> None:

@@ -109,3 +109,24 @@ def test_the_sound_is_in_the_same_file_in_sync_with_the_pictures(tmp_path: Path)
     seen_s = next(t for t, picture in decoded_frames(tmp_path / "video.mp4") if picture.mean() > 128)
     assert heard_s == pytest.approx(onset_s, abs=0.03)  # AAC's priming delay is in the file's edit list
     assert seen_s == pytest.approx(onset_s, abs=1 / FPS)
+
+
+def test_a_failing_write_stops_the_recording_and_close_still_returns(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from avantsatie.recording.encoder import VideoFile
+
+    real = VideoFile.frame
+
+    def full_disk(self: VideoFile, bgr: np.ndarray, t_s: float) -> bool:
+        if self.frames >= 10:
+            raise OSError(28, "No space left on device")
+        return real(self, bgr, t_s)
+
+    monkeypatch.setattr(VideoFile, "frame", full_disk)
+    recorder = SessionRecorder(tmp_path, RecordingConfig(video=True), FPS, queue_s=QUEUE_S)
+    for k in range(30):
+        recorder.frame(frame(k * 8), k / FPS)
+    summary = recorder.close()
+    assert summary.frames == 10 and summary.stopped is not None and "No space left" in summary.stopped
+    assert len(decoded_frames(tmp_path / "video.mp4")) == 10  # what was written still plays
