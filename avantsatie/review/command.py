@@ -21,7 +21,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "review",
         help="a session seen again: webcam, robot and screen videos in sync over a clickable event timeline",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Write OUT/review.html and its videos beside it: the webcam's video (when the session\n"
+        description="Write DIR/review.html and its videos beside it: the webcam's video (when the session\n"
         "was filmed, [recording] video = true), the robot drawn from servo_goals.csv, and the projector\n"
         "screen drawn from the events, side by side and in sync (the session's time); under them every\n"
         "guess (note, Hot/Cold, the posture shown), screen, nod and operator action: click one to seek\n"
