@@ -22,6 +22,8 @@ def collect(spec_config: RecordingConfig, seconds: float) -> list[tuple[np.ndarr
     enough = threading.Event()
 
     def sink(samples: np.ndarray, t: float) -> None:
+        if enough.is_set():  # what comes after (a file played again from its start) is not this test's
+            return
         blocks.append((samples.copy(), t))
         if sum(len(b) for b, _ in blocks) >= seconds * AUDIO_RATE_HZ:
             enough.set()
