@@ -4,7 +4,8 @@ the disk.
 
 `frame()` and `sound()` only queue (a full queue drops the frame and counts it: the tracker is never
 held up). The thread opens the file at the first frame's size — what the camera gives, whatever was
-asked — and encodes each frame at its session time, one `frame,t_s` row per frame in the CSV. Every
+asked — and encodes each frame at its session time, one `frame,t_s` row per frame of the file in the CSV (the
+black lead frame at 0 s included, when the camera's first frame came later). Every
 second it checks the disk: below `min_free_mb` it stops the recording first (one log line; the file
 stays playable, the session goes on), as it does when a write fails (a full disk, a removed drive).
 """
@@ -202,8 +203,11 @@ class SessionRecorder:
             or bgr.shape[0] > height + 1
         ):
             bgr = cv2.resize(bgr, (width, height), interpolation=cv2.INTER_AREA)  # the camera changed size
+        before = file.frames
         if file.frame(bgr, t_s):
-            rows.write(f"{file.frames - 1},{t_s:.4f}\n")  # its index in the file (after a black lead frame)
+            if file.frames - before == 2:  # the black lead frame at 0 s came first: a row of its own
+                rows.write("0,0.0000\n")
+            rows.write(f"{file.frames - 1},{t_s:.4f}\n")
 
     def _stop(self, reason: str) -> None:
         self.stopped = reason

@@ -42,7 +42,7 @@ def test_every_frame_is_in_the_file_at_its_session_time(tmp_path: Path, codec: s
     decoded = decoded_frames(tmp_path / name)
     assert decoded[0][0] == 0.0 and decoded[0][1].max() < 20  # the black lead frame: the file starts at 0 s
     assert [t for t, _ in decoded[1:]] == pytest.approx(times, abs=0.0011)  # to the millisecond
-    assert rows(tmp_path) == [(k + 1, round(t, 4)) for k, t in enumerate(times)]
+    assert rows(tmp_path) == [(0, 0.0)] + [(k + 1, round(t, 4)) for k, t in enumerate(times)]  # every frame
     brightness = [float(picture.mean()) for _, picture in decoded[1:]]
     assert all(b2 > b1 for b1, b2 in itertools.pairwise(brightness))  # in order, none lost
 

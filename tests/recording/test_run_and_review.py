@@ -85,11 +85,14 @@ def test_the_session_folder_holds_the_video_its_frame_times_and_the_servo_goals(
         rows = [(int(i), float(t)) for i, t in list(csv.reader(f))[1:]]
     end_s = events[-1]["t"]
     times = [t for _, t in rows]
-    assert len(rows) > 50 and all(0 < a < b <= end_s for a, b in itertools.pairwise(times))
+    assert rows[0] == (0, 0.0)  # the black lead frame: the camera starts after the robot is up
+    assert len(rows) > 50 and all(0 <= a < b <= end_s for a, b in itertools.pairwise(times))
     decoded = decoded_frames(folder / "video.mp4")
-    file_times = [t for t, _ in decoded[1:]]
-    assert file_times == pytest.approx(times, abs=0.0011)  # the file's time is the session's (to the ms)
-    assert [i for i, _ in rows] == list(range(1, len(rows) + 1))
+    file_times = [t for t, _ in decoded]
+    assert file_times == pytest.approx(
+        times, abs=0.0011
+    )  # one row per frame; the file's time is the session's
+    assert [i for i, _ in rows] == list(range(len(rows)))
     header = (folder / "servo_goals.csv").read_text(encoding="utf-8").splitlines()[0]
     assert header.startswith("t_s,base_yaw_rad,")
     sessions = program("sessions", str(folder.parent))
