@@ -33,7 +33,7 @@ class SessionRow:
     wrong_cold: int
     wrong_total: int
     correct: int
-    recorded: str  # video / video+sound / partial (stopped early) / no
+    recorded: str = "no"  # video / video+sound / partial (stopped early) / no
 
 
 def outcome_of(summary: dict[str, Any]) -> str:

@@ -18,20 +18,11 @@ import numpy as np
 import pytest
 
 from avantsatie.game.session import read_events
+from tests.chromium import ARGS, CHROMIUM
 from tests.conftest import FAST_GAME, SHORT_SCORES, SUBPROCESS_ENV
 
 from .helpers import decoded_frames
 
-CHROMIUM = Path("/usr/bin/chromium")
-ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
 RECORDING = {"\nvideo = false": "\nvideo = true", '\naudio_device = ""': '\naudio_device = "default"'}
 SMALL_CAMERA = {"width = 1280\nheight = 720\nfps = 30.0": "width = 320\nheight = 240\nfps = 15.0"}
 
