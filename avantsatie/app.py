@@ -152,6 +152,7 @@ class App:
             stop=self.request_stop,
             world=self.world,
             plan=StudyPlan.open(options.study_dir) if options.study_dir is not None else None,
+            recording_rig=self.rig,
         )
         self.operator = Operator(self.day, self.robot, keys_enabled=config.operator.enabled)
         self._stop: asyncio.Future[Outcome] | None = None
@@ -315,9 +316,6 @@ class App:
                     torque_off_unconfirmed=list(bus.torque_off_unconfirmed),
                     faults={str(i): dataclasses.asdict(f) for i, f in bus.faults.items()},
                 )
-            folder = session.folder if session is not None else self.day.last_folder
-            if bus is not None and bus.peer is not None and folder is not None:
-                rig.write_sim_goals(folder / "sim_servo_goals.csv")
 
     def _robot_offline(self, reason: str) -> None:
         status = self.status.get()

@@ -6,6 +6,7 @@ Logging is configured here and nowhere else.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import logging
 import logging.handlers
 import os
@@ -136,6 +137,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="take each session's participant and condition from DIR/assignment.csv (`study new`)",
     )
     run.add_argument(
+        "--no-video",
+        action="store_true",
+        help="film no session of this run, whatever [recording] video says (servo_goals.csv is still"
+        " written)",
+    )
+    run.add_argument(
         "--console",
         type=_console_address,
         default=None,
@@ -146,6 +153,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_study_parser(sub)
     add_sessions_parser(sub)
+    from avantsatie.review.command import add_parser as add_review
+
+    add_review(sub)
 
     simulate = sub.add_parser(
         "simulate",
@@ -443,6 +453,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         language=args.language,
         sessions=args.sessions,
         study_dir=args.study,
+        no_video=args.no_video,
         console=console,
     )
     return run_app(config, pieces, options, console_sock)
@@ -465,6 +476,11 @@ def _run_refusal(args: argparse.Namespace, config: Config, session_root: Path) -
         return line
     if args.record is not None:
         return unwritable_folder(args.record, "--record")
+    if config.recording.video and not args.no_video and importlib.util.find_spec("av") is None:
+        return (
+            f"{config.source}: [recording] video = true needs PyAV (pip install 'avantsatie[recording]'),"
+            " or run --no-video"
+        )
     return None
 
 
@@ -586,6 +602,12 @@ def cmd_robot(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_review(args: argparse.Namespace) -> int:
+    from avantsatie.review.command import cmd_review as run
+
+    return run(args, lambda: load_all(args.config))
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
@@ -607,5 +629,6 @@ def main(argv: list[str] | None = None) -> int:
         "study": cmd_study,
         "sessions": cmd_sessions,
         "robot": cmd_robot,
+        "review": cmd_review,
     }
     return handlers[args.command](args)
