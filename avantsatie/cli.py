@@ -6,6 +6,7 @@ Logging is configured here and nowhere else.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import logging
 import logging.handlers
 import os
@@ -136,6 +137,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="take each session's participant and condition from DIR/assignment.csv (`study new`)",
     )
     run.add_argument(
+        "--no-video",
+        action="store_true",
+        help="film no session of this run, whatever [recording] video says (servo_goals.csv is still"
+        " written)",
+    )
+    run.add_argument(
         "--console",
         type=_console_address,
         default=None,
@@ -146,6 +153,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_study_parser(sub)
     add_sessions_parser(sub)
+    from avantsatie.review.command import add_parser as add_review
+
+    add_review(sub)
 
     simulate = sub.add_parser(
         "simulate",
@@ -257,6 +267,10 @@ def build_parser() -> argparse.ArgumentParser:
     from avantsatie.devices.servos.adelino_calibrate import add_servos_parser
 
     add_servos_parser(sub, _add_config)
+
+    from avantsatie.robot.urdf import add_parser as add_robot
+
+    add_robot(sub, _add_config)
     return parser
 
 
@@ -439,6 +453,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         language=args.language,
         sessions=args.sessions,
         study_dir=args.study,
+        no_video=args.no_video,
         console=console,
     )
     return run_app(config, pieces, options, console_sock)
@@ -461,6 +476,11 @@ def _run_refusal(args: argparse.Namespace, config: Config, session_root: Path) -
         return line
     if args.record is not None:
         return unwritable_folder(args.record, "--record")
+    if config.recording.video and not args.no_video and importlib.util.find_spec("av") is None:
+        return (
+            f"{config.source}: [recording] video = true needs PyAV (pip install 'avantsatie[recording]'),"
+            " or run --no-video"
+        )
     return None
 
 
@@ -567,6 +587,27 @@ def cmd_sessions(args: argparse.Namespace) -> int:
     return run_sessions(args)
 
 
+def cmd_robot(args: argparse.Namespace) -> int:
+    from avantsatie.robot import Chain
+    from avantsatie.robot.urdf import joints_toml, write_urdf
+
+    try:
+        if args.robot_command == "joints":
+            print(joints_toml(Chain.from_urdf(args.urdf, args.base_link, args.tip_link)), end="")
+            return 0
+        config = load_config(_config_path(args.config))
+    except ConfigError as err:
+        return _report(err)
+    print(f"URDF written to {write_urdf(config, args.out)}")
+    return 0
+
+
+def cmd_review(args: argparse.Namespace) -> int:
+    from avantsatie.review.command import cmd_review as run
+
+    return run(args, lambda: load_all(args.config))
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
@@ -587,5 +628,7 @@ def main(argv: list[str] | None = None) -> int:
         "servos": cmd_servos,
         "study": cmd_study,
         "sessions": cmd_sessions,
+        "robot": cmd_robot,
+        "review": cmd_review,
     }
     return handlers[args.command](args)

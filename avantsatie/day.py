@@ -35,6 +35,8 @@ from avantsatie.latest import Latest
 from avantsatie.messages import REST, NoteEvent, RobotIntent, ScreenState
 from avantsatie.music.keys import KeyLayout
 from avantsatie.music.scores import Piece
+from avantsatie.recording.session import Rig as RecordingRig
+from avantsatie.recording.session import SessionRecording, video_decision
 from avantsatie.sim.player import Strategy
 from avantsatie.study.plan import PlanExhausted, Row, Status, StudyPlan
 
@@ -64,6 +66,7 @@ class RunOptions:
     study_dir: Path | None = None
     visitors: tuple[Strategy, ...] = ()  # autoplay per session, in turn (default: `autoplay` every time)
     console: tuple[str, int] | None = None  # `--console [HOST:]PORT`: serve the operator console there
+    no_video: bool = False  # `--no-video`: no session of this run is filmed, whatever [recording] says
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,6 +91,7 @@ class Session:
     row: Row | None
     end: Outcome | None = None  # set when the game itself ended it (completed / abandoned / operator)
     status: Status | None = None
+    recording: SessionRecording | None = None  # servo_goals.csv, and the video when filmed
 
 
 class DayRobot(Protocol):
@@ -141,6 +145,7 @@ class Day:
         stop: Callable[[int, str], None],
         world: SimWorld | None = None,
         plan: StudyPlan | None = None,
+        recording_rig: RecordingRig | None = None,
     ) -> None:
         self.config = config
         self.pieces = pieces
@@ -153,6 +158,7 @@ class Day:
         self.stop = stop
         self.world = world
         self.plan = plan
+        self.recording_rig = recording_rig  # the robot rig, for each session's recordings
         self.idle = IdleGlances(random.Random(options.seed), KeyLayout(config.piano).notes)
         self.current: Session | None = None
         self.latest_log: SessionLog | None = None  # the last session opened (device events go there)
@@ -218,6 +224,10 @@ class Day:
             on_log=_print_progress if opts.headless else None,
         )
         self.current = Session(index, participant, condition, log, game, runner, clock, row)
+        decision = video_decision(self.config, opts.no_video, row.video_consent if row is not None else None)
+        self.current.recording = SessionRecording.start(
+            self.config, log.folder, clock, self.recording_rig, decision
+        )
         if self.world is not None:
             self.world.start_recording(clock.now)  # sim_world.csv in this session's time
         self.latest_log = log
@@ -230,6 +240,8 @@ class Day:
         status = plan_status(current.status, game.started, outcome.code)
         completed = game.is_over and not game.abandoned
         now = current.clock.now()
+        if current.recording is not None:
+            current.recording.close(log, now)  # the video, servo_goals.csv and the `recording` event
         stats = self.robot.controller_stats()
         if stats is not None:
             log.write("controller_stats", now, **stats)
