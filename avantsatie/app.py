@@ -36,7 +36,7 @@ from avantsatie.clock import MonotonicClock
 from avantsatie.config import Backend, Condition, Config
 from avantsatie.devices.piano.factory import open_piano
 from avantsatie.devices.servos.sim import SimServoBus
-from avantsatie.errors import EXIT_FAILED, EXIT_OK, EXIT_SIGINT
+from avantsatie.errors import EXIT_FAILED, EXIT_OK, EXIT_SIGINT, is_disk_full
 from avantsatie.game.idle import IdleGlances
 from avantsatie.game.progress import progress_line
 from avantsatie.game.runner import GameRunner
@@ -192,6 +192,9 @@ class App:
             on_offline=self._robot_offline,
             seed=opts.seed or 0,
         )
+        # The screen outlives the other tasks: it stays up (and says why) while the robot parks.
+        projector = asyncio.ensure_future(self._projector().run())
+        projector.add_done_callback(self._task_done)
         try:
             try:
                 self._open_session(0)  # before the devices, so a start-up failure is in a session
@@ -209,7 +212,6 @@ class App:
                     return task
 
                 self._spawn = start
-                start(self._projector().run(), "projector")
                 await self._start_robot()
                 if self.world is not None and isinstance(self.rig.bus.peer, SimServoBus):
                     self.world.attach_servos(self.rig.bus.peer)  # the player sees the simulated arm
@@ -223,13 +225,22 @@ class App:
                     task.cancel()
         except* Exception as group:  # start-up or a task failed: the robot goes safe, the reason is recorded
             reasons = "; ".join(f"{type(e).__name__}: {e}" for e in group.exceptions)
-            outcome = Outcome(EXIT_FAILED, self._failure or reasons)
+            full = next((self._out_of_order() for e in group.exceptions if is_disk_full(e)), None)
+            outcome = Outcome(EXIT_FAILED, self._failure or full or reasons)
             logger.debug("task failure", exc_info=group)
         finally:
             self._spawn = None
-            await self._stop_robot()
-            if self.current is not None:
-                self._close_session(self.current, outcome)
+            try:
+                await self._stop_robot()
+                if self.current is not None:
+                    self._close_session(self.current, outcome)
+            except OSError as err:  # a full disk: what is left to write is lost, the stopping goes on
+                if not is_disk_full(err):
+                    raise
+                outcome = Outcome(EXIT_FAILED, self._out_of_order())
+            finally:
+                projector.cancel()
+                await asyncio.gather(projector, return_exceptions=True)
             self.sound.close()
             self._day_summary()
             for signum in (signal.SIGINT, signal.SIGTERM):  # a second signal may force the exit until here
@@ -351,22 +362,24 @@ class App:
             log.write("controller_stats", now, **self.rig.controller.stats.summary())
         log.write("session_end", now, reason=outcome.reason, exit_code=outcome.code, completed=completed)
         outcome_name = status.value
-        summary = log.write_summary(
-            game.measures,
-            completed=completed,
-            exit_reason=outcome.reason,
-            outcome=outcome_name,
-            study=str(self.plan.folder.resolve()) if self.plan is not None else None,
-            session_index=current.index + 1,
-        )
-        if self.world is not None:
-            self.world.write_csv(log.folder / "sim_world.csv")
-        log.close()
-        if self.plan is not None and current.row is not None:
-            self.plan.finish(current.participant, status)
-        self.outcomes[outcome_name] += 1
-        self.last_folder = log.folder
-        self.current = None
+        try:
+            summary = log.write_summary(
+                game.measures,
+                completed=completed,
+                exit_reason=outcome.reason,
+                outcome=outcome_name,
+                study=str(self.plan.folder.resolve()) if self.plan is not None else None,
+                session_index=current.index + 1,
+            )
+            if self.world is not None:
+                self.world.write_csv(log.folder / "sim_world.csv")
+        finally:  # a full disk: the session is still closed and its row still gets its outcome
+            log.close()
+            self.outcomes[outcome_name] += 1
+            self.last_folder = log.folder
+            self.current = None
+            if self.plan is not None and current.row is not None:
+                self.plan.finish(current.participant, status)
         print(f"avantsatie: session written to {summary.parent}", flush=True)
 
     def _start_visitor(self, index: int) -> None:
@@ -607,7 +620,15 @@ class App:
         error = task.exception()
         if error is not None and self._failure is None:
             self._failure = f"task {task.get_name()} failed: {type(error).__name__}: {error}"
+            if is_disk_full(error):
+                self._failure = self._out_of_order()
             self.request_stop(EXIT_FAILED, self._failure)
+
+    def _out_of_order(self) -> str:
+        """The sessions folder is full: the screen says the installation is out of order; the line printed."""
+        self.status.set(dataclasses.replace(self.status.get(), out_of_order=True))
+        root = self.config.output_path(self.options.session_root)
+        return f"the sessions folder {root} is full (no space left on device): installation out of order"
 
     def _print_progress(self, log: Log) -> None:
         line = progress_line(log.type, log.t, log.fields)

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from avantsatie.config import DEFAULT_CONFIG, Condition, Config, load_config
-from avantsatie.errors import EXIT_CONFIG, ConfigError
+from avantsatie.errors import EXIT_CONFIG, ConfigError, is_disk_full
 from avantsatie.music.scores import Piece, load_pieces
 from avantsatie.preflight import real_robot_speed, speed_factor, unwritable_folder
 from avantsatie.sim.player import Strategy
@@ -180,7 +180,8 @@ def build_parser() -> argparse.ArgumentParser:
         "screens",
         help="render every projector screen to PNG files, headless",
         description="Render every screen (start, instructions, guessing, replay, repeat, full replay, level"
-        " complete, closing, and the 'piano disconnected' / 'robot offline' overlays) to PNG.",
+        " complete, closing, and the 'piano disconnected' / 'robot offline' / 'out of order' overlays)"
+        " to PNG.",
     )
     _add_config(screens)
     screens.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for the PNG files")
@@ -258,13 +259,25 @@ def _visitors(text: str) -> tuple[Strategy, ...]:
     return visitors
 
 
+class _DayLogHandler(logging.handlers.TimedRotatingFileHandler):
+    """The day log; a record it cannot write on a full disk is dropped without a traceback (the run's own
+    line on stderr says the folder is full); any other write error is said once, in one line."""
+
+    _told = False
+
+    def handleError(self, record: logging.LogRecord) -> None:
+        error = sys.exc_info()[1]
+        if error is None or is_disk_full(error) or self._told:
+            return
+        self._told = True
+        print(f"avantsatie: day log {self.baseFilename}: {error}", file=sys.stderr, flush=True)
+
+
 def configure_day_log(folder: Path) -> Path:
     """One log file per day in the sessions folder (rotated at midnight, 60 days kept), at INFO."""
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / "avantsatie.log"
-    handler = logging.handlers.TimedRotatingFileHandler(
-        path, when="midnight", backupCount=60, encoding="utf-8"
-    )
+    handler = _DayLogHandler(path, when="midnight", backupCount=60, encoding="utf-8")
     handler.setLevel(logging.INFO)
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
     root = logging.getLogger()

@@ -3,6 +3,8 @@ And the program's exit codes, in one place."""
 
 from __future__ import annotations
 
+import errno
+
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_SIGINT, EXIT_SIGTERM = 0, 1, 2, 130, 143
 
 
@@ -29,3 +31,19 @@ class DeviceError(AvantSatieError, OSError):
 
 class ProtocolError(AvantSatieError, ValueError):
     """A Dynamixel packet (or another wire format) is malformed."""
+
+
+class DiskFull(AvantSatieError, OSError):
+    """A write failed because `folder`'s disk is full (ENOSPC, or the quota: EDQUOT)."""
+
+    def __init__(self, folder: object) -> None:
+        super().__init__(errno.ENOSPC, f"{folder} is full (no space left on device)")
+        self.folder = folder
+
+    def __str__(self) -> str:
+        return str(self.strerror)
+
+
+def is_disk_full(error: BaseException) -> bool:
+    """Whether `error` is a full disk (or quota), whoever raised it."""
+    return isinstance(error, OSError) and error.errno in (errno.ENOSPC, errno.EDQUOT)

@@ -4,10 +4,15 @@ Each event reaches the kernel in `write()` itself (one `os.write` to an append-o
 microseconds, no disk wait), so a SIGKILL right after `write()` returns loses nothing. Making it
 durable (fsync: milliseconds to tens of milliseconds on an SD card) is left to a writer thread
 fed by a queue, off the event loop; one fsync covers every line written since the last.
+
+A full disk never leaves a torn line: a write cut short is truncated back to the last whole event and
+raised as `DiskFull`; the events after it cannot be kept and are counted in `dropped`. summary.json is
+replaced whole (`avantsatie.files.write_atomic`): a kill or a full disk leaves the old file or none.
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
 import json
 import logging
@@ -19,7 +24,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from avantsatie.errors import AvantSatieError
+from avantsatie.errors import AvantSatieError, DiskFull, is_disk_full
+from avantsatie.files import write_atomic
 from avantsatie.game.measures import LevelMeasures
 
 logger = logging.getLogger(__name__)
@@ -62,6 +68,9 @@ class SessionLog:
         flags = os.O_WRONLY | os.O_CREAT | os.O_APPEND | getattr(os, "O_CLOEXEC", 0)
         self._fd: int | None = os.open(folder / "events.jsonl", flags, 0o644)
         self.count = 0  # events written (in the kernel: they survive a kill of the process)
+        self.size = 0  # bytes of events.jsonl: whole lines only
+        self.full: DiskFull | None = None  # the disk filled up: the events after it are dropped
+        self.dropped = 0  # events not written because the disk was full
         self.synced = 0  # events fsync'd (on the disk: they survive a power cut)
         self._pending: queue.SimpleQueue[int] = queue.SimpleQueue()  # event counts to sync up to
         self._failure: OSError | None = None  # the writer thread's fsync error, raised on the loop
@@ -98,14 +107,29 @@ class SessionLog:
 
         Raises:
             ValueError: the session is closed.
-            OSError: writing failed, or an earlier sync did (disk full, card pulled).
+            DiskFull: the disk is full (raised once; the events after it are dropped and counted).
+            OSError: writing failed, or an earlier sync did (card pulled).
         """
         if self._fd is None:
             raise ValueError(f"session {self.folder} is closed")
+        if self.full is not None:
+            self.dropped += 1
+            return
         self._raise_failure()
         record = {"t": round(t, 6), "type": type_, **fields}
         line = (json.dumps(record, ensure_ascii=False, default=str) + "\n").encode("utf-8")
-        _write_all(self._fd, line)
+        try:
+            _write_all(self._fd, line)
+        except OSError as err:
+            with contextlib.suppress(OSError):  # never a torn line: the file ends at the last whole event
+                os.ftruncate(self._fd, self.size)
+            if not is_disk_full(err):
+                raise
+            self.full = DiskFull(self.folder.parent)
+            self.dropped += 1
+            logger.info("%s: events.jsonl: the disk is full after %d events", self.folder, self.count)
+            raise self.full from None
+        self.size += len(line)
         self.count += 1
         if self._writer is not None:
             self._pending.put(self.count)
@@ -133,10 +157,17 @@ class SessionLog:
     def _raise_failure(self) -> None:
         if self._failure is not None:
             err, self._failure = self._failure, None
+            if is_disk_full(err):
+                self.full = DiskFull(self.folder.parent)
+                raise self.full
             raise OSError(err.errno, f"session {self.folder}: syncing events.jsonl failed: {err.strerror}")
 
     def write_summary(self, levels: Sequence[LevelMeasures], completed: bool, **extra: Any) -> Path:
-        """summary.json: participant, condition, seed, config digest and the measures per level."""
+        """summary.json, replaced whole: participant, condition, seed, config digest, the measures per level.
+
+        Raises:
+            DiskFull: the disk is full (summary.json is then as it was, or absent).
+        """
         summary = {
             "participant": self.participant,
             "condition": self.condition,
@@ -148,11 +179,14 @@ class SessionLog:
             **extra,
         }
         path = self.folder / "summary.json"
-        tmp = path.with_suffix(".json.tmp")
-        tmp.write_text(
-            json.dumps(summary, indent=2, ensure_ascii=False, default=str) + "\n", encoding="utf-8"
-        )
-        os.replace(tmp, path)
+        try:
+            text = json.dumps(summary, indent=2, ensure_ascii=False, default=str) + "\n"
+            write_atomic(path, text, durable=self._writer is not None)
+        except OSError as err:
+            if not is_disk_full(err):
+                raise
+            self.full = DiskFull(self.folder.parent)
+            raise self.full from None
         return path
 
     def close(self) -> None:

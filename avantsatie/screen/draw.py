@@ -489,6 +489,13 @@ def draw_robot_offline(c: Canvas) -> None:
     c.text(c.texts.text("overlays.robot_offline"), banner.inflate(-2 * c.margin, -c.px(16)), max_px=54)
 
 
+def draw_out_of_order(c: Canvas) -> None:
+    """The installation has stopped (its sessions folder is full): nothing of the game shows through."""
+    c.surface.blit(_background((c.w, c.h)), (0, 0))
+    c.text(c.texts.text("overlays.out_of_order"), c.band(300, 480), max_px=128, color=CORAL)
+    c.text(c.texts.text("overlays.out_of_order_body"), c.band(520, 700, inset=120), max_px=72)
+
+
 def draw_screen(
     surface: pygame.Surface,
     state: ScreenState,
@@ -500,6 +507,9 @@ def draw_screen(
     """Draw one frame of the projector: the state's screen, then any device overlay."""
     surface.blit(_background(surface.get_size()), (0, 0))
     canvas = Canvas(surface, texts, fonts, t_s)
+    if status.out_of_order:
+        draw_out_of_order(canvas)
+        return Drawn([], canvas.placed, canvas.overflows)
     DRAWERS[state.kind](canvas, state)
     screen_items = canvas.placed
     canvas.placed = []

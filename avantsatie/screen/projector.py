@@ -240,6 +240,8 @@ class Projector:
             if self._saving is not None:
                 with contextlib.suppress(Exception):
                     await self._saving
+            if self.record_dir is not None:  # the recording ends at what the screen showed last
+                self._record_last(self._draw(wall.now()))
 
     def _draw(self, t_s: float) -> pygame.Surface:
         assert self._fonts is not None
@@ -269,6 +271,19 @@ class Projector:
         self._frame_index += 1
         self._saving = asyncio.ensure_future(asyncio.to_thread(pygame.image.save, frame.copy(), str(path)))
         self._saving.add_done_callback(functools.partial(self._saved, path))
+
+    def _record_last(self, frame: pygame.Surface) -> None:
+        """The last frame, saved on the way out (no worker thread: the task is ending)."""
+        assert self.record_dir is not None
+        path = self.record_dir / f"frame_{self._frame_index:06d}.png"
+        self._frame_index += 1
+        saving: asyncio.Future[None] = asyncio.get_running_loop().create_future()
+        try:
+            pygame.image.save(frame, str(path))
+            saving.set_result(None)
+        except Exception as err:  # counted and logged as every frame is
+            saving.set_exception(err)
+        self._saved(path, saving)
 
     def _saved(self, path: Path, saving: asyncio.Future[None]) -> None:
         """Count the save; a failure is logged with its reason (once per new reason, not per frame)."""

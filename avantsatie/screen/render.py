@@ -139,6 +139,7 @@ def sample_states(config: Config, pieces: tuple[Piece, ...]) -> list[Sample]:
         )
     )
     samples.append(Sample("overlay_robot_offline", guessing, DeviceStatus(robot_online=False)))
+    samples.append(Sample("overlay_out_of_order", guessing, DeviceStatus(out_of_order=True)))
     samples.append(
         Sample(
             "overlay_both",

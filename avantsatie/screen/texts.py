@@ -77,6 +77,8 @@ SCHEMA: dict[str, dict[str, Slot]] = {
         "piano_disconnected": _slot(),
         "piano_disconnected_body": _slot(),
         "robot_offline": _slot(),
+        "out_of_order": _slot(),
+        "out_of_order_body": _slot(),
     },
     "operator": {
         "paused": _slot(),

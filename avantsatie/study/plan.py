@@ -32,6 +32,7 @@ from typing import IO
 
 from avantsatie.config import Condition
 from avantsatie.errors import ConfigError
+from avantsatie.files import write_atomic
 
 PLAN_FILE = "assignment.csv"
 LOCK_FILE = "assignment.lock"
@@ -169,22 +170,7 @@ def count(rows: Sequence[Row], live: set[str] = frozenset()) -> Counts:  # type:
     return Counts(done, running, interrupted, by[Status.UNUSED.value], by)
 
 
-# ---- files ---------------------------------------------------------------------------------------
-def write_atomic(path: Path, text: str) -> None:
-    """Write, fsync, rename over `path`, fsync the folder: after a crash, the old file or the new one."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w", encoding="utf-8", newline="") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    fd = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
+# ---- files (replaced whole: avantsatie.files.write_atomic) ---------------------------------------
 class StudyPlan:
     """One study folder. Every method that changes the plan takes the folder's lock for its duration."""
 
@@ -289,7 +275,11 @@ class StudyPlan:
             claim.flush()
             self._claim = claim
             rows[index] = row
-            write_atomic(self.path, format_plan(rows))
+            try:
+                write_atomic(self.path, format_plan(rows))
+            except BaseException:  # not marked running (a full disk): not this process's row either
+                self._release()
+                raise
         return row
 
     def finish(self, participant: str, status: Status) -> None:
