@@ -147,4 +147,4 @@ class DeviceStatus:
     piano_connected: bool = True
     robot_online: bool = True
     detail: str = field(default="")
-    out_of_order: bool = False  # the installation cannot go on (a full sessions folder): the whole screen says so
+    out_of_order: bool = False  # a full sessions folder: the whole screen says it is out of order
