@@ -209,6 +209,7 @@ class App:
                     task = tg.create_task(coro, name=name)
                     task.add_done_callback(self._task_done)
                     tasks.append(task)
+                    task.add_done_callback(tasks.remove)  # an ended task (each visitor's) is not kept all day
                     return task
 
                 self._spawn = start
@@ -373,6 +374,8 @@ class App:
             )
             if self.world is not None:
                 self.world.write_csv(log.folder / "sim_world.csv")
+            if self.rig is not None and self._spawn is not None:  # between sessions (the last: _stop_robot)
+                self.rig.write_sim_goals(log.folder / "sim_servo_goals.csv")
         finally:  # a full disk: the session is still closed and its row still gets its outcome
             log.close()
             self.outcomes[outcome_name] += 1

@@ -25,6 +25,7 @@ from avantsatie.devices.camera.tracker import run_face_tracking
 from avantsatie.devices.servos.adelino_board import AdelinoBoard
 from avantsatie.devices.servos.factory import ServoDriver, open_servo_bus
 from avantsatie.devices.servos.goal_log import write_goal_log
+from avantsatie.errors import ProtocolError
 from avantsatie.latest import Latest
 from avantsatie.messages import FaceTarget, HeadPose, NoteEvent, RobotIntent, Vec3
 from avantsatie.robot.controller import Controller
@@ -157,7 +158,7 @@ class RobotRig:
             try:
                 await bus.ping(servo_id)
                 answered.append(servo_id)
-            except OSError as err:
+            except (OSError, ProtocolError) as err:  # a garbled answer (a late reply) is no answer either
                 missing[str(servo_id)] = str(err)
         return {"online": bus.online and not missing, "answered": answered, "missing": missing}
 
@@ -212,8 +213,10 @@ class RobotRig:
         return self.bus.torque_off_now() if self.bus is not None else ()
 
     def write_sim_goals(self, path: Path) -> int:
-        """What the simulated servos received (goal per joint and torque), one CSV row per frame."""
+        """What the simulated servos received since the last call (goal per joint and torque), one CSV row
+        per frame; those frames are then dropped, so a day of sessions does not keep every frame in memory."""
         if self.bus is None or self.bus.peer is None:
             return 0
-        frames = list(self.bus.peer.goal_log)  # a snapshot: the twin may go on logging
+        log = self.bus.peer.goal_log
+        frames = [log.popleft() for _ in range(len(log))]  # the twin may go on logging meanwhile
         return write_goal_log(path, [j.name for j in self.config.robot.joints], frames)

@@ -1,0 +1,63 @@
+"""A day of visitors in one process keeps nothing of the visitors who left: the objects alive after
+the 6th session are those alive after the 2nd (counted with the garbage collector, not RSS).
+
+The growth this guards against: every task the app ever spawned (one simulated visitor per session)
+stayed in the run's task list, with the visitor, its learner and its cancelled frames; and the simulated
+servos' goal log grew by every frame of every session."""
+
+from __future__ import annotations
+
+import collections
+import gc
+from pathlib import Path
+
+import pytest
+
+from avantsatie import app as app_module
+from avantsatie.cli import main
+from tests.conftest import FAST_GAME, SHORT_SCORES, WriteConfig
+
+SESSIONS = 6
+# One of these alive per visitor, per session, or per spawned task: none may pile up.
+WATCHED = ("SimPlayer", "Leaver", "HintLearner", "SessionLog", "Game", "GameRunner", "SessionClock", "Task")
+
+
+def alive() -> collections.Counter[str]:
+    gc.collect()
+    return collections.Counter(type(o).__name__ for o in gc.get_objects())
+
+
+@pytest.mark.slow
+def test_a_day_of_leavers_keeps_nothing_of_the_visitors_who_left(
+    tmp_path: Path, write_config: WriteConfig, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    config = write_config(
+        {**FAST_GAME, "abandon_after_s = 120.0": "abandon_after_s = 4.0"}, scores=SHORT_SCORES
+    )
+    after: list[collections.Counter[str]] = []
+    goal_frames: list[int] = []
+    close = app_module.App._close_session
+
+    def counted_close(self: app_module.App, current: object, outcome: app_module.Outcome) -> None:
+        close(self, current, outcome)  # type: ignore[arg-type]
+        peer = self.rig.bus.peer if self.rig is not None and self.rig.bus is not None else None
+        goal_frames.append(len(peer.goal_log))  # type: ignore[union-attr]
+        after.append(alive())
+
+    monkeypatch.setattr(app_module.App, "_close_session", counted_close)
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    code = main(
+        [
+            "run", "--config", str(config), "--sim", "--headless", "--autoplay", "leaver", "--seed", "4",
+            "--speed", "8", "--sessions", str(SESSIONS), "--session-dir", str(tmp_path / "s"),
+        ]
+    )  # fmt: skip
+    assert code == 0
+    assert len(after) == SESSIONS
+    second, last = after[1], after[-2]  # the last close runs after the robot stopped: the 5th is the day's
+    grown = {name: last[name] - second[name] for name in WATCHED if last[name] > second[name]}
+    assert grown == {}, f"alive after session {SESSIONS - 1} and not after session 2: {grown}"
+    assert goal_frames[:-1] == [0] * (SESSIONS - 1)  # each session's frames went to its folder
+    assert all((p / "sim_servo_goals.csv").is_file() for p in (tmp_path / "s").iterdir() if p.is_dir())
+    total = sum(last.values()) - sum(second.values())
+    assert total < 60 * (SESSIONS - 3), f"{total} more objects alive over {SESSIONS - 3} sessions"
