@@ -41,7 +41,7 @@ def test_a_day_of_leavers_keeps_nothing_of_the_visitors_who_left(
     def counted_close(self: app_module.App, current: object, outcome: app_module.Outcome) -> None:
         close(self, current, outcome)  # type: ignore[arg-type]
         peer = self.rig.bus.peer if self.rig is not None and self.rig.bus is not None else None
-        goal_frames.append(len(peer.goal_log))  # type: ignore[union-attr]
+        goal_frames.append(len(getattr(peer, "goal_log", ())))
         after.append(alive())
 
     monkeypatch.setattr(app_module.App, "_close_session", counted_close)
