@@ -11,6 +11,7 @@ closed. `shutdown()` is idempotent and bounded in time.
 from __future__ import annotations
 
 import asyncio
+import collections
 import logging
 import math
 from collections.abc import Callable, Coroutine
@@ -217,5 +218,8 @@ class RobotRig:
         if self.bus is None or self.bus.peer is None:
             return 0
         log = self.bus.peer.goal_log
-        frames = [log.popleft() for _ in range(len(log))]  # the twin may go on logging meanwhile
+        frames = list(log)  # a snapshot: the twin may go on logging (on the right) meanwhile
+        if isinstance(log, collections.deque):
+            for _ in frames:
+                log.popleft()
         return write_goal_log(path, [j.name for j in self.config.robot.joints], frames)

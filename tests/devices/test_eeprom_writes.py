@@ -35,8 +35,11 @@ def record_eeprom_writes(servos: tuple[SimServo, ...]) -> list[tuple[int, int]]:
 
 async def start_and_close(port: str, clock: ManualClock) -> None:
     config = servos_config(backend=Backend.REAL)
-    async with await open_servo_bus(config, JOINTS, clock, port) as bus:
+    bus = await open_servo_bus(config, JOINTS, clock, port)
+    try:
         await bus.start()
+    finally:
+        await bus.close()
 
 
 async def test_eeprom_is_written_once_where_it_differs_and_never_again() -> None:
