@@ -175,16 +175,19 @@ def test_run_on_a_disk_that_fills_up_mid_session(tmp_path: Path, write_config: W
         assert "Traceback" not in run.stderr and "Logging error" not in run.stderr
         full = [line for line in run.stderr.splitlines() if "full" in line or "no space" in line.lower()]
         assert len(full) == 1 and str(sessions) in full[0] and "is full" in full[0], run.stderr
-        (folder,) = [p for p in sessions.iterdir() if p.is_dir()]
-        raw = (folder / "events.jsonl").read_bytes()
-        assert raw.endswith(b"\n")  # no torn line
-        events = read_events(folder)
-        assert events[0]["type"] == "session_start" and len(events) > 20
-        if (folder / "summary.json").exists():
-            json.loads((folder / "summary.json").read_text(encoding="utf-8"))  # whole, or absent
+        folders = sorted(p for p in sessions.iterdir() if p.is_dir())  # the disk fills in one of them
+        for folder in folders:
+            assert (folder / "events.jsonl").read_bytes().endswith(b"\n")  # no torn line
+            assert read_events(folder)[0]["type"] == "session_start"
+            if (folder / "summary.json").exists():
+                json.loads((folder / "summary.json").read_text(encoding="utf-8"))  # whole, or absent
+        assert len(read_events(folders[-1])) > 20
         rows = parse_plan((study / "assignment.csv").read_text(encoding="utf-8"), study / "assignment.csv")
         assert len(rows) == 3 and plan_before.count("unused") == 3  # old or new, never half
-        assert rows[0].status in (Status.RUNNING, Status.FAILED)  # running: the outcome found no room
+        last = rows[
+            len(folders) - 1
+        ]  # the session the disk filled up in: running if its outcome found no room
+        assert last.status in (Status.RUNNING, Status.FAILED), rows
         assert not [p for p in disk.rglob("*.tmp")]
     lines = goals.read_text(encoding="utf-8").splitlines()
     header, last = lines[0].split(","), lines[-1].split(",")
