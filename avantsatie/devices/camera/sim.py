@@ -91,13 +91,23 @@ class SimCamera:
         self._photo_levels, self._alpha_levels = _head_photo()
         self._metres_per_photo_px = self.face_width_m / PHOTO_FACE_BOX_W_PX
         shape = (self.camera.height_px + NOISE_PAD, self.camera.width_px + NOISE_PAD, 3)
+        self.unplugged = False
         self._noise = np.rint(self._rng.standard_normal(shape, dtype=np.float32) * noise_sigma).astype(
             np.int16
         )
 
-    def grab(self) -> np.ndarray:
-        """A frame of the scene as it is now."""
+    def grab(self) -> np.ndarray | None:
+        """A frame of the scene as it is now; None while unplugged (as the webcam gives none)."""
+        if self.unplugged:
+            return None
         return self.render(self.head_pose())
+
+    def unplug(self) -> None:
+        """Fault injection: the camera's cable is pulled (no frames until `plug()`)."""
+        self.unplugged = True
+
+    def plug(self) -> None:
+        self.unplugged = False
 
     def close(self) -> None:
         """Nothing to release: the simulated camera holds no device."""
