@@ -6,9 +6,11 @@ Logging is configured here and nowhere else.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import logging
 import logging.handlers
 import os
+import socket
 import sys
 from pathlib import Path
 from typing import NoReturn
@@ -134,8 +136,26 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="take each session's participant and condition from DIR/assignment.csv (`study new`)",
     )
+    run.add_argument(
+        "--no-video",
+        action="store_true",
+        help="film no session of this run, whatever [recording] video says (servo_goals.csv is still"
+        " written)",
+    )
+    run.add_argument(
+        "--console",
+        type=_console_address,
+        default=None,
+        metavar="[HOST:]PORT",
+        help="serve the operator's console (status, camera, actions; a phone's browser) on PORT; HOST"
+        " 0.0.0.0 lets the local network in (default: [console] host, this computer only). `run`"
+        " prints its link with a new access token. Without it, [console] enabled = true does the same",
+    )
     add_study_parser(sub)
     add_sessions_parser(sub)
+    from avantsatie.review.command import add_parser as add_review
+
+    add_review(sub)
 
     simulate = sub.add_parser(
         "simulate",
@@ -174,6 +194,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     simulate.add_argument(
         "--jobs", type=int, default=None, metavar="N", help="worker processes (default: one per core)"
+    )
+    simulate.add_argument(
+        "--csv",
+        action="store_true",
+        help="CSV on stdout (one row per session and level) instead of the tables",
     )
 
     screens = sub.add_parser(
@@ -243,6 +268,10 @@ def build_parser() -> argparse.ArgumentParser:
     from avantsatie.devices.servos.adelino_calibrate import add_servos_parser
 
     add_servos_parser(sub, _add_config)
+
+    from avantsatie.robot.urdf import add_parser as add_robot
+
+    add_robot(sub, _add_config)
     return parser
 
 
@@ -271,6 +300,32 @@ class _DayLogHandler(logging.handlers.TimedRotatingFileHandler):
             return
         self._told = True
         print(f"avantsatie: day log {self.baseFilename}: {error}", file=sys.stderr, flush=True)
+
+
+def _console_address(text: str) -> tuple[str | None, int]:
+    """`--console` value: PORT, HOST:PORT or [IPv6]:PORT (no host: the config's)."""
+    host, sep, port = text.rpartition(":")
+    try:
+        number = int(port)
+    except ValueError:
+        number = -1
+    if not 0 <= number <= 65535 or (sep and not host):
+        raise argparse.ArgumentTypeError(f"{text!r} (expected [HOST:]PORT, e.g. 8766 or 0.0.0.0:8766)")
+    return (host.strip("[]") if sep else None), number
+
+
+def _bind_console(
+    args: argparse.Namespace, config: Config
+) -> tuple[tuple[str, int] | None, socket.socket | None]:
+    """Where the console listens and its socket (None, None: no console); OSError when it cannot listen,
+    ImportError without aiohttp (the `console` extra)."""
+    if args.console is None and not config.console.enabled:
+        return None, None
+    from avantsatie.web import bind
+
+    host, port = args.console if args.console is not None else (None, config.console.port)
+    address = (host or config.console.host, port)
+    return address, bind(*address)
 
 
 def configure_day_log(folder: Path) -> Path:
@@ -380,6 +435,17 @@ def cmd_run(args: argparse.Namespace) -> int:
                 return EXIT_CONFIG
         except ConfigError as err:
             return _report(err)
+    try:
+        console, console_sock = _bind_console(args, config)
+    except OSError as err:
+        where = "--console" if args.console is not None else f"[console] in {config.source}"
+        print(f"{where}: cannot listen on {_host_port(args, config)}: {err.strerror or err}", file=sys.stderr)
+        return EXIT_CONFIG
+    except ImportError as err:
+        print(
+            f"the operator console needs aiohttp: pip install 'avantsatie[console]' ({err})", file=sys.stderr
+        )
+        return EXIT_CONFIG
     if args.headless:
         os.environ["SDL_VIDEODRIVER"] = "dummy"
         os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
@@ -400,8 +466,15 @@ def cmd_run(args: argparse.Namespace) -> int:
         language=args.language,
         sessions=args.sessions,
         study_dir=args.study,
+        no_video=args.no_video,
+        console=console,
     )
-    return run_app(config, pieces, options)
+    return run_app(config, pieces, options, console_sock)
+
+
+def _host_port(args: argparse.Namespace, config: Config) -> str:
+    host, port = args.console if args.console is not None else (None, config.console.port)
+    return f"{host or config.console.host}:{port}"
 
 
 def _run_refusal(args: argparse.Namespace, config: Config, session_root: Path) -> str | None:
@@ -416,6 +489,11 @@ def _run_refusal(args: argparse.Namespace, config: Config, session_root: Path) -
         return line
     if args.record is not None:
         return unwritable_folder(args.record, "--record")
+    if config.recording.video and not args.no_video and importlib.util.find_spec("av") is None:
+        return (
+            f"{config.source}: [recording] video = true needs PyAV (pip install 'avantsatie[recording]'),"
+            " or run --no-video"
+        )
     return None
 
 
@@ -522,6 +600,27 @@ def cmd_sessions(args: argparse.Namespace) -> int:
     return run_sessions(args)
 
 
+def cmd_robot(args: argparse.Namespace) -> int:
+    from avantsatie.robot import Chain
+    from avantsatie.robot.urdf import joints_toml, write_urdf
+
+    try:
+        if args.robot_command == "joints":
+            print(joints_toml(Chain.from_urdf(args.urdf, args.base_link, args.tip_link)), end="")
+            return 0
+        config = load_config(_config_path(args.config))
+    except ConfigError as err:
+        return _report(err)
+    print(f"URDF written to {write_urdf(config, args.out)}")
+    return 0
+
+
+def cmd_review(args: argparse.Namespace) -> int:
+    from avantsatie.review.command import cmd_review as run
+
+    return run(args, lambda: load_all(args.config))
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
@@ -542,5 +641,7 @@ def main(argv: list[str] | None = None) -> int:
         "servos": cmd_servos,
         "study": cmd_study,
         "sessions": cmd_sessions,
+        "robot": cmd_robot,
+        "review": cmd_review,
     }
     return handlers[args.command](args)

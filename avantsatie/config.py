@@ -28,6 +28,7 @@ from pydantic import (
 
 from avantsatie.errors import ConfigError
 from avantsatie.notes import NoteNameError, parse_note, parse_pitch_class
+from avantsatie.robot.erik.parameters import ErikParameters
 
 # What ships inside the package (importlib.resources): the default config and the assets it names.
 PACKAGE_DATA = Path(str(importlib.resources.files("avantsatie") / "data")).resolve()
@@ -119,6 +120,17 @@ class OperatorConfig(Model):
     """The operator's keys on the projector window (pause, abort, robot rest, next participant)."""
 
     enabled: bool = False
+
+
+class ConsoleConfig(Model):
+    """The operator's console: the installation watched and steered from a phone's browser (`run
+    --console`); off unless enabled. `disk_warn_gb`: below this much free space where the sessions are
+    written, the console warns (recordings fill a disk)."""
+
+    enabled: bool = False
+    host: str = "127.0.0.1"
+    port: Annotated[int, Field(ge=0, le=65535)] = 8766
+    disk_warn_gb: NonNegativeFloat = 5.0
 
 
 class KeyGeometry(Model):
@@ -214,25 +226,8 @@ class ExpressionsConfig(Model):
     cold_deg: tuple[float, ...]
 
 
-class ErikConfig(Model):
-    """ERIK's hyperparameters (research/erik.md §1.7, §6)."""
-
-    threshold: PositiveFloat = 0.04
-    orientation_weight: NonNegativeFloat = 1.0
-    posture_weight: NonNegativeFloat = 0.2
-    max_iterations: Annotated[int, Field(ge=1, le=200)] = 16
-    max_ccd_iterations: Annotated[int, Field(ge=1, le=200)] = 10
-    ccd_precision: PositiveFloat = 1e-7
-    disturbance_deg: NonNegativeFloat = 1.15
-    error_aggravation: PositiveFloat = 1.5
-    symmetric_endpoint: bool = False
-    avoid_edges: bool = True
-    offset_trick: bool = True
-    ccd_trick: bool = True
-
-
 class FilterConfig(Model):
-    """Per-joint motion-filter limits (Nutty Motion Filter, research/erik.md §1.8) as effective limits."""
+    """Per-joint motion-filter limits (Nutty Motion Filter, docs/erik.md) as effective limits."""
 
     velocity_deg_s: PositiveFloat = 240.0
     acceleration_deg_s2: PositiveFloat = 1500.0
@@ -273,7 +268,7 @@ class NodConfig(Model):
 
 
 class BreathingConfig(Model):
-    """Animacy (research/erik.md §6): per joint, two slow incommensurate sinusoids added to the posture."""
+    """Animacy (docs/erik.md): per joint, two slow incommensurate sinusoids added to the posture."""
 
     enabled: bool = True
     frequencies_hz: tuple[PositiveFloat, PositiveFloat] = (0.25, 0.41)
@@ -292,7 +287,7 @@ class RobotConfig(Model):
     joints: tuple[JointConfig, ...]
     rest_deg: tuple[float, ...]
     expressions: ExpressionsConfig
-    erik: ErikConfig = ErikConfig()
+    erik: ErikParameters = ErikParameters()  # `[robot.erik]`: the solver's own parameter list
     filter: FilterConfig = FilterConfig()
     gaze: GazeConfig = GazeConfig()
     nod: NodConfig = NodConfig()
@@ -526,6 +521,21 @@ class TrackingConfig(Model):
     eye_height_m: PositiveFloat = 1.6
 
 
+class RecordingConfig(Model):
+    """Each session's audio-video (participants consent to it: off by default; docs/recording.md)."""
+
+    video: bool = False
+    codec: Literal["h264", "vp9"] = "h264"  # video.mp4 (H.264) or video.webm (VP9): both play in browsers
+    quality: Annotated[int, Field(ge=0, le=63)] = 30  # the encoder's constant-quality level: lower is larger
+    # The microphone, an ALSA device ("default", "hw:1,0"); "" records no sound. Simulated ("sim"
+    # backend, as with --sim): the twin plays `sim_audio_file` (a WAV), or generated tones when "".
+    audio_device: str = ""
+    audio_backend: Backend = Backend.REAL
+    sim_audio_file: str = ""
+    # The recording stops (the session goes on) when the disk has less than this much free space left.
+    min_free_mb: NonNegativeFloat = 500.0
+
+
 class Config(Model):
     """The whole configuration; `source` is the file it came from (for error messages and digests)."""
 
@@ -539,7 +549,9 @@ class Config(Model):
     sound: SoundConfig = SoundConfig()
     sim: SimConfig = SimConfig()
     operator: OperatorConfig = OperatorConfig()
+    console: ConsoleConfig = ConsoleConfig()
     tracking: TrackingConfig = TrackingConfig()
+    recording: RecordingConfig = RecordingConfig()
     source: Path = Field(default=DEFAULT_CONFIG, exclude=True)
     digest: str = Field(default="", exclude=True)
 
@@ -571,6 +583,7 @@ class Config(Model):
                 "piano": self.piano.model_copy(update={"backend": Backend.SIM}),
                 "servos": self.servos.model_copy(update={"backend": Backend.SIM}),
                 "camera": self.camera.model_copy(update={"backend": Backend.SIM}),
+                "recording": self.recording.model_copy(update={"audio_backend": Backend.SIM}),
             }
         )
 

@@ -282,7 +282,7 @@ class Day:
             return arrive()
 
         world.new_visitor = after_a_gap  # type: ignore[method-assign]
-        close = app._close_session
+        close = app.day.close_session
 
         def close_and_probe(current: Any, outcome: Any) -> None:
             close(current, outcome)
@@ -299,14 +299,14 @@ class Day:
                 )
             )
 
-        app._close_session = close_and_probe  # type: ignore[method-assign]
+        app.day.close_session = close_and_probe  # type: ignore[method-assign]
 
     async def _inject_forever(self, app: app_module.App) -> None:
         """Per session, by its index: what goes wrong, and when (game seconds into the session)."""
         seen = -1
         while True:
             await asyncio.sleep(1.0)
-            current = app.current
+            current = app.day.current
             if current is None or current.index == seen or not current.game.started:
                 continue
             seen = current.index
@@ -379,7 +379,7 @@ def report(day: Day, wall_s: float, code: int) -> str:
     stats = [e for events in sessions for e in events if e["type"] == "controller_stats"]
     stopped = [e for events in sessions for e in events if e["type"] == "robot_stopped"]
     checks = [e for events in sessions for e in events if e["type"] == "robot_check"]
-    missed = sum(s["missed_ticks"] for s in stats)
+    missed = max((s["missed_ticks"] for s in stats), default=0)
     bus = stopped[-1]["faults"] if stopped else {}
     timeouts = sum(f.get("timeouts", 0) for f in bus.values())
     corrupt = sum(f.get("corrupt_replies", 0) for f in bus.values())
@@ -401,7 +401,8 @@ def report(day: Day, wall_s: float, code: int) -> str:
         f"| robot checks between sessions (restarted) | {types['robot_check']}"
         f" ({sum(1 for e in checks if e.get('restarted'))}) |",
         f"| sessions without their session_end (events lost) | {lost} |",
-        f"| controller ticks / missed | {sum(s['ticks'] for s in stats)} / {missed} |",
+        f"| controller ticks / missed (cumulative, last controller) | {stats[-1]['ticks'] if stats else 0}"
+        f" / {missed} |",
     ]
     by = {p.session: p for p in day.probes}
     lines += [

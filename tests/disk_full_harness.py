@@ -17,7 +17,7 @@ from pathlib import Path
 from avantsatie.cli import main
 from avantsatie.rig import RobotRig
 
-_write_goals = RobotRig.write_sim_goals
+_write_goals = RobotRig.write_goals
 GOALS = Path(os.environ["AVANTSATIE_TEST_GOALS"])
 
 
@@ -25,7 +25,7 @@ def goals_outside(self: RobotRig, path: Path) -> int:
     return _write_goals(self, GOALS)
 
 
-RobotRig.write_sim_goals = goals_outside  # type: ignore[method-assign]
+RobotRig.write_goals = goals_outside  # type: ignore[method-assign]
 
 if "AVANTSATIE_TEST_FULL_AFTER" in os.environ:
     budget = [int(os.environ["AVANTSATIE_TEST_FULL_AFTER"])]

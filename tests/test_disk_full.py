@@ -190,8 +190,8 @@ def test_run_on_a_disk_that_fills_up_mid_session(tmp_path: Path, write_config: W
         assert last.status in (Status.RUNNING, Status.FAILED), rows
         assert not [p for p in disk.rglob("*.tmp")]
     lines = goals.read_text(encoding="utf-8").splitlines()
-    header, last = lines[0].split(","), lines[-1].split(",")
-    assert [v for h, v in zip(header, last, strict=True) if h.endswith("_torque")] == ["0"] * 5  # safe
+    header, final = lines[0].split(","), lines[-1].split(",")
+    assert [v for h, v in zip(header, final, strict=True) if h.endswith("_torque")] == ["0"] * 5  # safe
     last_frame = sorted(frames.glob("frame_*.png"))[-1]
     assert out_of_order_shown(last_frame, config)
 

@@ -1,6 +1,7 @@
 """`python -m avantsatie sessions DIR`: one row per session folder, read back from what the run wrote.
 
-A folder with summary.json says how it ended (`outcome`, or for older folders `completed` and
+`recorded` says whether the session was filmed (its `recording` event). A folder with summary.json says
+how it ended (`outcome`, or for older folders `completed` and
 `exit_reason`); a folder without one was killed mid-game: `interrupted`, its measures recounted from
 events.jsonl so far.
 """
@@ -32,6 +33,7 @@ class SessionRow:
     wrong_cold: int
     wrong_total: int
     correct: int
+    recorded: str = "no"  # video / video+sound / partial (stopped early) / no
 
 
 def outcome_of(summary: dict[str, Any]) -> str:
@@ -76,7 +78,18 @@ def read_session(folder: Path) -> SessionRow:
         wrong_cold=int(total("wrong_cold")),
         wrong_total=int(total("wrong_total")),
         correct=int(total("correct")),
+        recorded=recorded(events),
     )
+
+
+def recorded(events: Sequence[dict[str, Any]]) -> str:
+    """Whether the session was filmed, from its `recording` event (`no` when there is none)."""
+    event = next((e for e in events if e.get("type") == "recording"), None)
+    if event is None or not event.get("video"):
+        return "no"
+    if event.get("stopped"):
+        return "partial"
+    return "video+sound" if event.get("sound") else "video"
 
 
 def collect_sessions(root: Path) -> list[SessionRow]:
@@ -96,13 +109,29 @@ def sessions_csv(rows: Sequence[SessionRow]) -> str:
     return buf.getvalue()
 
 
+NUMERIC = {"time_s", "wrong_hot", "wrong_cold", "wrong_total", "correct"}
+
+
+def cell(row: SessionRow, column: str) -> str:
+    """A table cell: time to 0.1 s (fixed decimals), counts as integers, text as written."""
+    value = getattr(row, column)
+    return f"{value:.1f}" if column == "time_s" else str(value)
+
+
 def sessions_table(rows: Sequence[SessionRow]) -> str:
-    """A fixed-width table with a count per outcome at the end."""
+    """A fixed-width table, numbers right-aligned, with a count per outcome at the end (`--csv` keeps
+    full precision for machines)."""
     shown = [c for c in COLUMNS if c != "folder"]
-    cells = [[str(getattr(r, c)) for c in shown] for r in rows]
+    cells = [[cell(r, c) for c in shown] for r in rows]
     widths = [max([len(c), *(len(row[i]) for row in cells)]) for i, c in enumerate(shown)]
-    lines = ["  ".join(c.ljust(w) for c, w in zip(shown, widths, strict=True))]
-    lines += ["  ".join(v.ljust(w) for v, w in zip(row, widths, strict=True)) for row in cells]
+
+    def line(values: Sequence[str]) -> str:
+        return "  ".join(
+            (v.rjust(w) if c in NUMERIC else v.ljust(w))
+            for v, w, c in zip(values, widths, shown, strict=True)
+        ).rstrip()
+
+    lines = [line(shown), *(line(row) for row in cells)]
     outcomes: dict[str, int] = {}
     for r in rows:
         outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1

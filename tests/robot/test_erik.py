@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from pydantic import ValidationError
 
 from avantsatie.config import load_config
-from avantsatie.robot import Chain, Erik, Joint, Solution
+from avantsatie.robot import Chain, Erik, ErikParameters, Joint, Solution
 from avantsatie.robot import rotations as rot
 
 HALF_PI = math.pi / 2
@@ -19,7 +20,7 @@ Y, X, Z = (0, 1, 0), (1, 0, 0), (0, 0, 1)
 
 
 def skeleton_c() -> Chain:
-    """ERIK's skeleton C (research/erik.md §2): Y-X-X-Z-Y, ±π/2, 10/30/30/0/40."""
+    """ERIK's skeleton C (the paper's Table 5–6): Y-X-X-Z-Y, ±π/2, 10/30/30/0/40."""
     lengths = (0.10, 0.30, 0.30, 0.0, 0.40)
     return Chain(
         [Joint(a, (0, s, 0), -HALF_PI, HALF_PI) for a, s in zip((Y, X, X, Z, Y), lengths, strict=True)]
@@ -79,9 +80,9 @@ def test_fk_ik_round_trip_on_random_chains(chain: Chain, data: st.DataObject, qu
     pose = chain.forward(truth)
     target = pose.effector_rotation if quat else pose.effector_direction
     erik = Erik(chain)
-    assume(erik.evaluate(truth, posture, target)[2] <= erik.threshold / 2)
+    assume(erik.evaluate(truth, posture, target)[2] <= erik.parameters.threshold / 2)
     solution = erik.solve(posture, target)
-    assert solution.error <= erik.threshold, solution
+    assert solution.error <= erik.parameters.threshold, solution
     assert chain.within_limits(solution.angles_rad)
     assert solution.error == pytest.approx(erik.evaluate(solution.angles_rad, posture, target)[2])
 
@@ -172,11 +173,7 @@ def test_a_target_the_chain_cannot_face_returns_the_best_solution_it_found() -> 
     solution = erik.solve(posture, down)
     assert not solution.converged and solution.iterations >= 2
     assert chain.within_limits(solution.angles_rad)
-    # Ξ_AvoidEdges keeps joints δ off their limits: the best is sought over the same range
-    usable = [
-        np.linspace(j.min_rad + erik.disturbance_rad, j.max_rad - erik.disturbance_rad, 181)
-        for j in chain.joints
-    ]
+    usable = [np.linspace(j.min_rad, j.max_rad, 181) for j in chain.joints]
     best = min(erik.evaluate(np.array(a), posture, down)[2] for a in itertools.product(*usable))
     assert solution.error <= best + 1e-3
     assert angle_deg(chain.forward(solution.angles_rad).effector_direction, np.array(down)) < 92.0
@@ -203,7 +200,7 @@ def test_errors_follow_the_papers_definitions() -> None:
     )
     # combined = w_O·orientation + w_P·posture
     o, p, c = erik.evaluate(bent, posture, (0.0, 1.0, 1.0))
-    assert c == pytest.approx(erik.orientation_weight * o + erik.posture_weight * p)
+    assert c == pytest.approx(erik.parameters.orientation_weight * o + erik.parameters.posture_weight * p)
 
 
 def test_a_direction_target_leaves_the_roll_to_the_posture() -> None:
@@ -265,7 +262,8 @@ def test_bad_input_is_refused_with_a_clear_error(posture: object, target: object
         {"threshold": 0.0},
         {"threshold": math.nan},
         {"posture_weight": -1.0},
-        {"max_iterations": 0},
+        {"max_ccd_iterations": 0},
+        {"max_ccd_iterations": 2.5},
         {"ccd_precision": -1},
     ],
 )
@@ -277,10 +275,8 @@ def test_bad_hyperparameters_are_refused(kwargs: dict[str, float]) -> None:
 def test_from_config_takes_the_configured_hyperparameters() -> None:
     config = load_config()
     erik = Erik.from_config(Chain.from_config(config.robot), config.robot.erik)
-    assert erik.threshold == config.robot.erik.threshold
-    assert (erik.orientation_weight, erik.posture_weight) == (1.0, 0.2)
-    assert erik.disturbance_rad == pytest.approx(math.radians(config.robot.erik.disturbance_deg))
-    assert erik.symmetric_endpoint is config.robot.erik.symmetric_endpoint
+    assert erik.parameters == config.robot.erik  # one list of parameters: [robot.erik] is ErikParameters
+    assert (erik.parameters.orientation_weight, erik.parameters.posture_weight) == (1.0, 0.2)
 
 
 # ------------------------------------------------------------------ full orientations: the polish
@@ -422,12 +418,68 @@ def test_the_literal_alg6_metric_drops_a_zero_length_link_and_otherwise_agrees()
 def test_hyperparameters_are_read_only() -> None:
     erik = Erik(skeleton_c(), threshold=0.05)
     with pytest.raises(AttributeError):
-        erik.threshold = 0.1  # type: ignore[misc]
-    with pytest.raises(AttributeError):
-        erik.parameters.avoid_edges = False  # type: ignore[misc]
-    assert erik.threshold == 0.05 and erik.parameters.threshold == 0.05
+        erik.parameters = ErikParameters()  # type: ignore[misc]
+    with pytest.raises(ValidationError):
+        erik.parameters.polish = False
+    assert erik.parameters.threshold == 0.05
 
 
 def test_an_unknown_hyperparameter_is_refused() -> None:
     with pytest.raises(ValueError, match="unknown hyperparameter 'treshold'"):
         Erik(skeleton_c(), treshold=0.05)
+
+
+# ------------------------------------------------------------------- direction targets: branches
+
+
+def random_adelino_pairs(count: int, seed: int) -> tuple[Chain, np.ndarray, list[np.ndarray]]:
+    """Random Adelino-like postures (±60°) and directions over the front half-space, not the game's."""
+    chain = Chain.from_config(load_config().robot)
+    rng = np.random.default_rng(seed)
+    postures = rng.uniform(-math.radians(60), math.radians(60), (count, len(chain)))
+    directions = []
+    for azimuth, elevation in zip(rng.uniform(-1.4, 1.4, count), rng.uniform(-0.5, 0.7, count), strict=True):
+        directions.append(
+            np.array(
+                [
+                    math.sin(azimuth) * math.cos(elevation),
+                    math.sin(elevation),
+                    math.cos(azimuth) * math.cos(elevation),
+                ]
+            )
+        )
+    return chain, postures, directions
+
+
+def test_the_other_branches_never_cost_posture_and_often_save_much() -> None:
+    """A swing joint bent the other way keeps its bend: the search from those starts is free to try,
+    and on postures the game never uses it finds far less posture change (the benchmark: 1.45× the
+    least possible without it, 1.13× with it, on random sets)."""
+    chain, postures, directions = random_adelino_pairs(30, seed=19)
+    with_branches, without = Erik(chain), Erik(chain, branches=False)
+    gains = []
+    for posture, direction in zip(postures, directions, strict=True):
+        a, b = with_branches.solve(posture, direction), without.solve(posture, direction)
+        assert a.error <= b.error + 1e-12 and chain.within_limits(a.angles_rad)
+        assert angle_deg(chain.forward(a.angles_rad).effector_direction, direction) <= 0.5
+        gains.append(b.posture_error - a.posture_error)
+    assert np.mean(gains) > 0.01 and max(gains) > 0.1
+
+
+def test_the_games_config_keeps_to_the_postures_branch() -> None:
+    """The game's gaze follows a moving target: its config turns the branch search off (continuity)."""
+    config = load_config()
+    assert config.robot.erik.branches is False
+    assert Erik.from_config(Chain.from_config(config.robot), config.robot.erik).parameters.branches is False
+
+
+def test_edge_avoidance_keeps_every_answer_its_margin_inside_the_limits() -> None:
+    """The game's config turns Ξ_AvoidEdges on: no servo goal sits on its limit, even for a posture on one."""
+    chain, postures, directions = random_adelino_pairs(20, seed=5)
+    erik = Erik(chain, avoid_edges=True, edge_margin_deg=2.0)
+    margin = math.radians(2.0) - 1e-12
+    for posture, direction in zip(postures, directions, strict=True):
+        posture[1] = chain.max_rad[1]  # one joint exactly on its limit
+        angles = erik.solve(posture, direction).angles_rad
+        assert np.all(angles >= chain.min_rad + margin) and np.all(angles <= chain.max_rad - margin)
+    assert load_config().robot.erik.avoid_edges is True
