@@ -37,7 +37,7 @@ from avantsatie.console.status import FaultBook
 from avantsatie.day import Day, Outcome, RunOptions, Spawn
 from avantsatie.devices.piano.factory import open_piano
 from avantsatie.devices.servos.sim import SimServoBus
-from avantsatie.errors import EXIT_FAILED, EXIT_OK, EXIT_SIGINT
+from avantsatie.errors import EXIT_FAILED, EXIT_OK, EXIT_SIGINT, is_disk_full
 from avantsatie.game.state import ECHO_S
 from avantsatie.latest import Latest
 from avantsatie.messages import DeviceStatus, NoteEvent, RobotIntent, ScreenKind, ScreenState
@@ -196,6 +196,9 @@ class App:
             loop.add_signal_handler(signum, self._on_signal, signum)
         outcome = Outcome(EXIT_FAILED, "ended without a reason")
         self.sound = make_sound_player(self.config.sound)
+        # The screen outlives the other tasks: it stays up (and says why) while the robot parks.
+        projector = asyncio.ensure_future(self._projector().run())
+        projector.add_done_callback(self._task_done)
         try:
             try:
                 self.day.open_session(0)  # before the devices, so a start-up failure is in a session
@@ -210,10 +213,10 @@ class App:
                     task = tg.create_task(coro, name=name)
                     task.add_done_callback(self._task_done)
                     tasks.append(task)
+                    task.add_done_callback(tasks.remove)  # an ended task (each visitor's) is not kept all day
                     return task
 
                 self.robot.spawn = self.operator.spawn = start
-                start(self._projector().run(), "projector")
                 if self.console_sock is not None:
                     start(self._console(self.console_sock), "console")
                 await self._start_robot()
@@ -230,13 +233,22 @@ class App:
                     task.cancel()
         except* Exception as group:  # start-up or a task failed: the robot goes safe, the reason is recorded
             reasons = "; ".join(f"{type(e).__name__}: {e}" for e in group.exceptions)
-            outcome = Outcome(EXIT_FAILED, self._failure or reasons)
+            full = next((self._out_of_order() for e in group.exceptions if is_disk_full(e)), None)
+            outcome = Outcome(EXIT_FAILED, self._failure or full or reasons)
             logger.debug("task failure", exc_info=group)
         finally:
             self.robot.spawn = self.operator.spawn = None
-            await self._stop_robot()
-            if self.day.current is not None:
-                self.day.close_session(self.day.current, outcome)
+            try:
+                await self._stop_robot()
+                if self.day.current is not None:
+                    self.day.close_session(self.day.current, outcome)
+            except OSError as err:  # a full disk: what is left to write is lost, the stopping goes on
+                if not is_disk_full(err):
+                    raise
+                outcome = Outcome(EXIT_FAILED, self._out_of_order())
+            finally:
+                projector.cancel()
+                await asyncio.gather(projector, return_exceptions=True)
             self.sound.close()
             logger.warning("%s", self.day.summary_line())
             for signum in (signal.SIGINT, signal.SIGTERM):  # a second signal may force the exit until here
@@ -388,7 +400,15 @@ class App:
         error = task.exception()
         if error is not None and self._failure is None:
             self._failure = f"task {task.get_name()} failed: {type(error).__name__}: {error}"
+            if is_disk_full(error):
+                self._failure = self._out_of_order()
             self.request_stop(EXIT_FAILED, self._failure)
+
+    def _out_of_order(self) -> str:
+        """The sessions folder is full: the screen says the installation is out of order; the line printed."""
+        self.status.set(dataclasses.replace(self.status.get(), out_of_order=True))
+        root = self.config.output_path(self.options.session_root)
+        return f"the sessions folder {root} is full (no space left on device): installation out of order"
 
     def _play_note(self, note: int, duration_s: float) -> None:
         if self.sound is not None:

@@ -247,22 +247,24 @@ class Day:
             log.write("controller_stats", now, **stats)
         log.write("session_end", now, reason=outcome.reason, exit_code=outcome.code, completed=completed)
         outcome_name = status.value
-        summary = log.write_summary(
-            game.measures,
-            completed=completed,
-            exit_reason=outcome.reason,
-            outcome=outcome_name,
-            study=str(self.plan.folder.resolve()) if self.plan is not None else None,
-            session_index=current.index + 1,
-        )
-        if self.world is not None:
-            self.world.write_csv(log.folder / "sim_world.csv")
-        log.close()
-        if self.plan is not None and current.row is not None:
-            self.plan.finish(current.participant, status)
-        self.outcomes[outcome_name] += 1
-        self.last_folder = log.folder
-        self.current = None
+        try:
+            summary = log.write_summary(
+                game.measures,
+                completed=completed,
+                exit_reason=outcome.reason,
+                outcome=outcome_name,
+                study=str(self.plan.folder.resolve()) if self.plan is not None else None,
+                session_index=current.index + 1,
+            )
+            if self.world is not None:
+                self.world.write_csv(log.folder / "sim_world.csv")
+        finally:  # a full disk: the session is still closed and its row still gets its outcome
+            log.close()
+            self.outcomes[outcome_name] += 1
+            self.last_folder = log.folder
+            self.current = None
+            if self.plan is not None and current.row is not None:
+                self.plan.finish(current.participant, status)
         print(f"avantsatie: session written to {summary.parent}", flush=True)
 
     # ---- the day -----------------------------------------------------------------------------

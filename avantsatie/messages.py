@@ -149,3 +149,4 @@ class DeviceStatus:
     detail: str = field(default="")
     camera_connected: bool = True  # the webcam delivers frames (the robot follows the piano without it)
     camera_detail: str = ""
+    out_of_order: bool = False  # a full sessions folder: the whole screen says it is out of order

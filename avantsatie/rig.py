@@ -11,6 +11,7 @@ closed. `shutdown()` is idempotent and bounded in time.
 from __future__ import annotations
 
 import asyncio
+import collections
 import logging
 import math
 from collections.abc import Callable, Coroutine
@@ -248,5 +249,9 @@ class RobotRig:
         self.goals.torque_off([i in unconfirmed for i in self.bus.servo_ids])
 
     def write_goals(self, path: Path) -> int:
-        """`servo_goals.csv`: every joint command of the session so far (`goals.start` began it)."""
+        """`servo_goals.csv`: every joint command of the session so far (`goals.start` began it). The
+        simulated servos' own record of the same frames (kept for tests) is dropped: not kept all day."""
+        twin_log = getattr(self.bus.peer, "goal_log", None) if self.bus is not None else None
+        if isinstance(twin_log, collections.deque):
+            twin_log.clear()
         return self.goals.write(path, [j.name for j in self.config.robot.joints])

@@ -78,6 +78,8 @@ SCHEMA: dict[str, dict[str, Slot]] = {
         "piano_disconnected_body": _slot(),
         "robot_offline": _slot(),
         "camera_down": _slot(),
+        "out_of_order": _slot(),
+        "out_of_order_body": _slot(),
     },
     "operator": {
         "paused": _slot(),

@@ -117,12 +117,16 @@ class SimCamera:
         self._photo_levels, self._alpha_levels = _head_photo()
         self._metres_per_photo_px = self.face_width_m / PHOTO_FACE_BOX_W_PX
         shape = (self.camera.height_px + NOISE_PAD, self.camera.width_px + NOISE_PAD, 3)
+        self.unplugged = False
         self._noise = np.rint(self._rng.standard_normal(shape, dtype=np.float32) * noise_sigma).astype(
             np.int16
         )
 
     def grab(self) -> np.ndarray | None:
-        """A frame of the scene as it is now; None when a slower camera has no new one yet, or lost it."""
+        """A frame of the scene as it is now; None while unplugged (as the webcam gives none), when a slower
+        camera has no new one yet, or when it lost it."""
+        if self.unplugged:
+            return None
         self._grabs += 1
         n = self._grabs
         if int(n * self._frames_per_grab) == int((n - 1) * self._frames_per_grab):
@@ -131,6 +135,13 @@ class SimCamera:
             self.lost_frames += 1
             return None
         return self.render(self.head_pose())
+
+    def unplug(self) -> None:
+        """Fault injection: the camera's cable is pulled (no frames until `plug()`)."""
+        self.unplugged = True
+
+    def plug(self) -> None:
+        self.unplugged = False
 
     def close(self) -> None:
         """Nothing to release: the simulated camera holds no device."""
