@@ -295,14 +295,11 @@ class App:
 
     async def _start_robot(self) -> None:
         """Devices up and the robot at rest before the game starts (a missing servo stops here)."""
-        session = self.day.latest_log
-        assert session is not None
         await self.rig.start()
         bus = self.rig.bus
         assert bus is not None
-        session.write(
+        self.day.log_device_event(
             "robot_ready",
-            self.clock.now(),
             port=bus.port,
             baud=bus.baud,
             servos=list(bus.servo_ids),
@@ -314,18 +311,16 @@ class App:
         """Rest pose through the filter, then torque off: on every path out of run()."""
         rig = self.rig
         current = self.day.current
-        session = current.log if current is not None else None
-        now = current.clock.now() if current is not None else 0.0
         try:
             await asyncio.shield(rig.shutdown())
         finally:
             bus = rig.bus
             if bus is not None:
                 self.day.faults += sum(f.serious for f in bus.faults.values())
-            if session is not None and bus is not None:
-                session.write(
+            if current is not None and bus is not None:
+                current.log.write(
                     "robot_stopped",
-                    now,
+                    current.clock.now(),  # parked by now: events written meanwhile come before it
                     parked=rig.parked,
                     torque_off_unconfirmed=list(bus.torque_off_unconfirmed),
                     faults={str(i): dataclasses.asdict(f) for i, f in bus.faults.items()},
@@ -420,21 +415,13 @@ class App:
         self.status.set(dataclasses.replace(status, camera_connected=connected, camera_detail=detail))
         if not connected:
             self.device_faults.record("camera", detail)
-        session = self.day.latest_log
-        if session is not None:
-            session.write(
-                "camera_connected" if connected else "camera_disconnected", self.clock.now(), detail=detail
-            )
+        self.day.log_device_event("camera_connected" if connected else "camera_disconnected", detail=detail)
 
     def _piano_status(self, connected: bool, detail: str) -> None:
         self.status.set(dataclasses.replace(self.status.get(), piano_connected=connected, detail=detail))
         if not connected:
             self.device_faults.record("piano", detail)
-        session = self.day.latest_log
-        if session is not None:
-            session.write(
-                "piano_connected" if connected else "piano_disconnected", self.clock.now(), detail=detail
-            )
+        self.day.log_device_event("piano_connected" if connected else "piano_disconnected", detail=detail)
 
 
 def run_app(

@@ -162,12 +162,19 @@ class Day:
         self.idle = IdleGlances(random.Random(options.seed), KeyLayout(config.piano).notes)
         self.current: Session | None = None
         self.latest_log: SessionLog | None = None  # the last session opened (device events go there)
+        self._latest_clock: SessionClock | None = None  # … and its clock: a session's events are in its time
         self.last_folder: Path | None = None
         self.outcomes: collections.Counter[str] = collections.Counter()
         self.faults = 0
         self._visitor: asyncio.Task[Any] | None = None
 
     # ---- one session -------------------------------------------------------------------------
+    def log_device_event(self, type_: str, **fields: Any) -> None:
+        """A device's event (ready, connected, lost) in the latest session's log, on that session's clock
+        (between sessions: the last one's, which goes on)."""
+        if self.latest_log is not None and self._latest_clock is not None:
+            self.latest_log.write(type_, self._latest_clock.now(), **fields)
+
     def open_session(self, index: int) -> Session:
         """The next session: its participant (the study's next row, or the counter), folder, game, clock.
         Raises PlanExhausted when the study has no row left."""
@@ -230,7 +237,7 @@ class Day:
         )
         if self.world is not None:
             self.world.start_recording(clock.now)  # sim_world.csv in this session's time
-        self.latest_log = log
+        self.latest_log, self._latest_clock = log, clock
         self.idle.reset(self.clock.now())
         return self.current
 

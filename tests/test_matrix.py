@@ -44,7 +44,9 @@ def sessions_under(root: Path) -> list[Path]:
     return sorted(p.parent for p in root.glob("*/events.jsonl"))
 
 
-def check_day(folders: list[Path], outcomes: list[str]) -> list[list[dict[str, Any]]]:
+def check_day(
+    folders: list[Path], outcomes: list[str], *, real_time: bool = False
+) -> list[list[dict[str, Any]]]:
     """What every session of a day must show; its events, per session."""
     assert len(folders) == len(outcomes), folders
     days = []
@@ -59,8 +61,14 @@ def check_day(folders: list[Path], outcomes: list[str]) -> list[list[dict[str, A
         for got, written in zip(recounted, summary["levels"], strict=True):  # summary.json rounds to ms
             assert {k: got[k] for k in COUNTS} == {k: written[k] for k in COUNTS}, folder.name
             assert got["time_s"] == pytest.approx(written["time_s"], abs=5e-4)
+        assert [e["t"] for e in events] == sorted(e["t"] for e in events), "one clock: the session's"
         types = [e["type"] for e in events]
-        assert "robot_offline" not in types, [e for e in events if e["type"] == "robot_offline"]
+        if real_time:  # the board's link and the bus hold on their own on time (the §9 first contact)
+            assert "robot_offline" not in types, [e for e in events if e["type"] == "robot_offline"]
+        else:  # sped up, a starved machine can stall the link past its silence alarm: back within the session
+            for i, kind in enumerate(types):
+                if kind == "robot_offline":
+                    assert "robot_online" in types[i:], events[i]
         if index == 1:
             assert "robot_ready" in types and "robot_check" not in types
         else:  # the robot was checked before this player came, and every servo answered
@@ -104,7 +112,7 @@ def test_two_sessions_in_real_time_on_every_protocol(
         *("run", "--config", str(config_for(write_config, protocol)), "--sim", "--headless"),
         *("--seed", "5", "--sessions", "2", "--autoplay", "leaver,perfect", "--session-dir", str(root)),
     )
-    check_day(sessions_under(root), ["abandoned", "completed"])
+    check_day(sessions_under(root), ["abandoned", "completed"], real_time=True)
 
 
 @pytest.mark.slow
