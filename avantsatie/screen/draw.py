@@ -481,23 +481,24 @@ def draw_piano_disconnected(c: Canvas, detail: str) -> None:
         c.text(detail, _row(c, inner, 660, 90), max_px=48, color=MUTED, max_lines=1)
 
 
-def draw_robot_offline(c: Canvas) -> None:
-    """The robot is down but the game goes on: a banner in the band every screen keeps free."""
+def _device_banner(c: Canvas, text_key: str, fill: Color, edge: Color) -> None:
+    """A device is down but the game goes on: a banner in the band every screen keeps free."""
     banner = pygame.Rect(0, c.content_bottom + c.px(8), c.w, c.h - c.content_bottom - c.px(8))
-    pygame.draw.rect(c.surface, (96, 30, 36), banner)
-    pygame.draw.line(c.surface, CORAL, banner.topleft, banner.topright, c.px(5))
+    pygame.draw.rect(c.surface, fill, banner)
+    pygame.draw.line(c.surface, edge, banner.topleft, banner.topright, c.px(5))
     c.mark("banner", banner)
-    c.text(c.texts.text("overlays.robot_offline"), banner.inflate(-2 * c.margin, -c.px(16)), max_px=54)
+    c.text(c.texts.text(text_key), banner.inflate(-2 * c.margin, -c.px(16)), max_px=54)
+
+
+def draw_robot_offline(c: Canvas) -> None:
+    """The robot is down: the game goes on without it."""
+    _device_banner(c, "overlays.robot_offline", (96, 30, 36), CORAL)
 
 
 def draw_camera_down(c: Canvas) -> None:
-    """The camera gives no picture: the game goes on (the robot follows the piano); a banner says so (what
-    went wrong is for the staff: the session's events and the log say it)."""
-    banner = pygame.Rect(0, c.content_bottom + c.px(8), c.w, c.h - c.content_bottom - c.px(8))
-    pygame.draw.rect(c.surface, (70, 52, 30), banner)
-    pygame.draw.line(c.surface, GOLD, banner.topleft, banner.topright, c.px(5))
-    c.mark("banner", banner)
-    c.text(c.texts.text("overlays.camera_down"), banner.inflate(-2 * c.margin, -c.px(16)), max_px=54)
+    """The camera gives no picture: the game goes on (the robot follows the piano); what went wrong is for
+    the staff (the session's events and the log say it)."""
+    _device_banner(c, "overlays.camera_down", (70, 52, 30), GOLD)
 
 
 def draw_out_of_order(c: Canvas) -> None:
