@@ -42,7 +42,7 @@ from avantsatie import app as app_module
 from avantsatie import rig as rig_module
 from avantsatie.cli import load_all
 from avantsatie.clock import Clock
-from avantsatie.config import Config, JointConfig, ServosConfig
+from avantsatie.config import Config, FilterConfig, JointConfig, ServosConfig
 from avantsatie.devices.camera.factory import open_camera_source
 from avantsatie.devices.camera.model import FrameSource
 from avantsatie.devices.camera.sim import SimCamera
@@ -129,14 +129,28 @@ async def in_process_servos(
     port: str | None = None,
     *,
     on_offline: Callable[[str], None] | None = None,
+    on_online: Callable[[str], None] | None = None,
     sim_start_rad: Sequence[float] | None = None,
-    park_filter: object = None,
+    park_filter: FilterConfig | None = None,
+    control_rate_hz: float = 50.0,
 ) -> ServoBus:
     """The real `ServoBus` and the servo twin's own code, packets and physics, without the pty between
-    them (a pty's hand-over takes real time, which virtual time cannot wait for)."""
+    them (a pty's hand-over takes real time, which virtual time cannot wait for); `open_servo_bus`'s
+    signature, so the rig cannot tell."""
     assert port is None, "the soak never drives a real servo port"
     bus = in_process_bus(servos, joints, clock, sim_start_rad)
-    return ServoBus(servos, joints, clock, bus.port, bus._link, peer=bus.peer, on_offline=on_offline)
+    return ServoBus(
+        servos,
+        joints,
+        clock,
+        bus.port,
+        bus._link,
+        peer=bus.peer,
+        on_offline=on_offline,
+        on_online=on_online,
+        motion_filter=park_filter,
+        control_rate_hz=control_rate_hz,
+    )
 
 
 class LoopClock:

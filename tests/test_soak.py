@@ -1,7 +1,7 @@
 """A short soak (benchmarks/soak_bench.py's day, four visitors): the real program in virtual time on the
 simulated devices, a fault in every session — the piano unplugged and back, the camera lost and back, the
 servo bus dropping and corrupting a reply, and in the third session a servo silent long enough that the
-bus goes offline (the robot comes back at the next session's check). Every session is whole, every fault
+bus goes offline (the robot comes back within that session). Every session is whole, every fault
 injected is the one logged, and nothing piles up from session to session (tasks, threads, open files)."""
 
 from __future__ import annotations
@@ -44,7 +44,15 @@ def test_a_short_day_with_a_fault_in_every_session(tmp_path: Path, write_config:
     assert injected.bus_offline == 1 == types.count("robot_offline")
     checks = [e for events in sessions for e in events if e["type"] == "robot_check"]
     assert len(checks) == SESSIONS - 1  # before each session but the first
-    assert [bool(c.get("restarted")) for c in checks] == [False, False, True]  # after the offline one
+    # the robot comes back within the session its bus went offline in (through the filter), not at the next
+    offline = next(i for i, events in enumerate(sessions) for e in events if e["type"] == "robot_offline")
+    back = [e for e in sessions[offline] if e["type"] == "robot_online"]
+    assert len(back) == 1 and back[0]["t"] > next(
+        e["t"] for e in sessions[offline] if e["type"] == "robot_offline"
+    )
+    assert [bool(c.get("restarted")) for c in checks] == [False, False, False] and all(
+        c["online"] for c in checks
+    )
     stopped = next(e for e in sessions[-1] if e["type"] == "robot_stopped")
     assert stopped["parked"] is True
     stats = [e for events in sessions for e in events if e["type"] == "controller_stats"]
