@@ -18,7 +18,7 @@ from avantsatie.game.measures import recount
 from avantsatie.game.session import read_events
 from tests.conftest import ADELINO_CONFIG, SHORT, SUBPROCESS_ENV, TINY, WriteConfig
 
-SHORT_DAY = {**SHORT, "abandon_after_s = 120.0": "abandon_after_s = 8.0"}  # a leaver leaves sooner
+SHORT_DAY = {**SHORT, "abandon_after_s = 120.0": "abandon_after_s = 5.0"}  # a leaver leaves sooner
 PROTOCOLS = {"dynamixel": None, "adelino": ADELINO_CONFIG}
 COUNTS = ("level", "wrong_hot", "wrong_cold", "wrong_total", "correct")
 
@@ -90,7 +90,7 @@ def test_a_leaver_a_whole_game_and_a_leaver_on_every_protocol_and_condition(
     root = tmp_path / "sessions"
     proc = run(
         *("run", "--config", str(config_for(write_config, protocol)), "--sim", "--headless"),
-        *("--speed", "4", "--seed", "3", "--condition", condition, "--sessions", "3"),
+        *("--speed", "8", "--seed", "3", "--condition", condition, "--sessions", "3"),
         *("--autoplay", "leaver,perfect,leaver", "--session-dir", str(root)),
     )
     folders = sessions_under(root)
@@ -123,7 +123,7 @@ def test_a_study_plan_runs_to_its_end_on_the_adelino_board(write_config: WriteCo
         planned = [(r["participant"], r["condition"]) for r in csv.DictReader(f)]
     run(
         *("run", "--config", str(config_for(write_config, "adelino")), "--sim", "--headless"),
-        *("--speed", "4", "--seed", "6", "--study", str(study), "--sessions", "0"),
+        *("--speed", "8", "--seed", "6", "--study", str(study), "--sessions", "0"),
         *("--autoplay", "perfect", "--session-dir", str(root)),
     )
     folders = sessions_under(root)
