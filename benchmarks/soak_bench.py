@@ -7,15 +7,18 @@ time is virtual: when nothing is ready and no worker thread is busy, the loop ju
 instead of sleeping, so a day takes what its work costs, and no tick is late because this machine is busy.
 
 Faults are injected on a schedule through the twins' own hooks: the piano unplugged mid-session and
-plugged back; the camera lost and back; the servo bus dropping replies, corrupting them, and a servo gone
-long enough that the bus goes offline. Printed: sessions by outcome, faults injected vs logged, events lost,
+plugged back; the camera lost and back; on the Dynamixel bus (`--protocol dynamixel`), replies dropped,
+replies corrupted, and a servo gone long enough that the bus goes offline; on the Adelino board
+(`--protocol adelino`: the shipped adelino.toml), the board rebooting (a brown-out: 1.82 s of silence, then
+frames) and its USB cable pulled mid-session and plugged back (the port vanishes; the open resets the Uno).
+Printed: sessions by outcome, faults injected vs logged, the robot back within the session, events lost,
 RSS at sessions 10 / 50 / 100 (growth per session after the warm-up), open files, threads and asyncio tasks
 (at the same sessions: flat), controller ticks and missed ticks.
 
-    python benchmarks/soak_bench.py [--sessions 104] [--seed 1] [--dir DIR]
+    python benchmarks/soak_bench.py [--sessions 104] [--protocol dynamixel|adelino] [--seed 1] [--dir DIR]
 
-The Adelino rows (the board's port vanishing mid-session, the board rebooting) are not run yet: they
-wait for the board twin's hooks.
+The board twin talks to the real `AdelinoBoard` over its pty, as in every run: the loop waits (really, a
+few milliseconds at most) for the bytes the pty's kernel side is still handing over before it jumps.
 """
 
 from __future__ import annotations
@@ -42,12 +45,15 @@ from avantsatie import app as app_module
 from avantsatie import rig as rig_module
 from avantsatie.cli import load_all
 from avantsatie.clock import Clock
-from avantsatie.config import Config, FilterConfig, JointConfig, ServosConfig
+from avantsatie.config import PACKAGE_DATA, Config, FilterConfig, JointConfig, ServosConfig
 from avantsatie.devices.camera.factory import open_camera_source
 from avantsatie.devices.camera.model import FrameSource
 from avantsatie.devices.camera.sim import SimCamera
 from avantsatie.devices.piano import sim as sim_piano
+from avantsatie.devices.servos.adelino_board import AdelinoBoard
+from avantsatie.devices.servos.adelino_sim import SimAdelinoBoard
 from avantsatie.devices.servos.bus import ServoBus
+from avantsatie.devices.servos.factory import ServoDriver, open_adelino_board
 from avantsatie.devices.servos.sim import Fault, SimServoBus
 from avantsatie.game.session import read_events
 from avantsatie.music.scores import Piece
@@ -73,7 +79,13 @@ class Schedule:
     camera: int = 11  # lost 10 s in, back 20 s later
     glitches: int = 5  # one dropped reply, then one corrupted reply
     offline: int = 23  # a servo silent for 10 s: the bus gives up, the robot goes offline
+    reboot: int = 13  # the Adelino board browns out 15 s in
+    cable: int = 17  # the board's cable pulled 25 s in, plugged back 10 s later
     gap_s: tuple[float, float] = GAP_S
+
+
+HANDOVER_STEP_S = 0.0005  # real seconds the loop waits at a time for bytes a pty is handing over
+HANDOVER_MAX_S = 0.05  # and at most this long before its next jump (a byte never coming is a fault)
 
 
 # ---- virtual time -----------------------------------------------------------------------------------
@@ -93,6 +105,12 @@ class _VirtualSelector(selectors.DefaultSelector):
         assert loop is not None
         if timeout is None:
             return super().select(None)
+        waited_s = 0.0
+        while loop.in_flight() and waited_s < HANDOVER_MAX_S:  # the pty's kernel side works in real time
+            ready = super().select(HANDOVER_STEP_S)
+            if ready:
+                return ready
+            waited_s += HANDOVER_STEP_S
         loop.virtual_s += timeout
         return []
 
@@ -105,6 +123,7 @@ class VirtualLoop(asyncio.SelectorEventLoop):
         super().__init__(selector)
         selector.loop = self
         self.virtual_s = 0.0
+        self.in_flight: Callable[[], bool] = lambda: False  # bytes on their way through a pty
 
     def time(self) -> float:
         return self.virtual_s
@@ -133,11 +152,24 @@ async def in_process_servos(
     sim_start_rad: Sequence[float] | None = None,
     park_filter: FilterConfig | None = None,
     control_rate_hz: float = 50.0,
-) -> ServoBus:
-    """The real `ServoBus` and the servo twin's own code, packets and physics, without the pty between
-    them (a pty's hand-over takes real time, which virtual time cannot wait for); `open_servo_bus`'s
-    signature, so the rig cannot tell."""
+) -> ServoDriver:
+    """`open_servo_bus`'s signature, so the rig cannot tell. Dynamixel: the real `ServoBus` and the servo
+    twin's own code, packets and physics, without the pty between them (one request at a time would wait
+    for a pty's hand-over). Adelino: the real board driver and its twin over their pty, the driver's stall
+    guards on the loop's time (nothing stalls in virtual time)."""
     assert port is None, "the soak never drives a real servo port"
+    if servos.protocol == "adelino":
+        return await open_adelino_board(
+            servos,
+            joints,
+            clock,
+            on_offline=on_offline,
+            on_online=on_online,
+            sim_start_rad=sim_start_rad,
+            park_filter=park_filter,
+            control_rate_hz=control_rate_hz,
+            virtual_wall=clock.now,
+        )
     bus = in_process_bus(servos, joints, clock, sim_start_rad)
     return ServoBus(
         servos,
@@ -194,6 +226,8 @@ class Injected:
     dropped_replies: int = 0
     corrupt_replies: int = 0
     bus_offline: int = 0
+    board_reboots: int = 0
+    cable_pulls: int = 0
 
 
 def rss_kb() -> int:
@@ -203,6 +237,11 @@ def rss_kb() -> int:
 
 def open_files() -> int:
     return len(os.listdir("/proc/self/fd"))
+
+
+def day_config(protocol: str) -> Path | None:
+    """The shipped config for the servo protocol (None: the default, Dynamixel)."""
+    return PACKAGE_DATA / "adelino.toml" if protocol == "adelino" else None
 
 
 def soak_config(config: Config) -> Config:
@@ -259,9 +298,24 @@ class Day:
             with asyncio.Runner(loop_factory=VirtualLoop) as runner:
                 loop = runner.get_loop()
                 assert isinstance(loop, VirtualLoop)
+                loop.in_flight = self._bytes_in_flight
                 return runner.run(self._main(config, pieces, options))
         finally:
             app_module.MonotonicClock, rig_module.open_camera_source, rig_module.open_servo_bus = real  # type: ignore[misc]
+
+    def _bytes_in_flight(self) -> bool:
+        """Whether the board's pty is still handing over bytes, either way (the driver's port open)."""
+        board = self._board_driver()
+        link = board._link if board is not None else None
+        sim = board.peer if board is not None else None
+        if link is None or not link.alive or not isinstance(sim, SimAdelinoBoard) or not sim.pty.is_open:
+            return False
+        return sim.pty.in_flight() > 0 or link.bytes_read < sim.pty.bytes_sent
+
+    def _board_driver(self) -> AdelinoBoard | None:
+        app = self.app
+        bus = app.rig.bus if app is not None and app.rig is not None else None
+        return bus if isinstance(bus, AdelinoBoard) else None
 
     def _camera_kept(self, *args: Any, **kwargs: Any) -> FrameSource:
         self.camera = open_camera_source(*args, **kwargs)
@@ -331,6 +385,8 @@ class Day:
                 (plan.camera, self._lose_camera),
                 (plan.glitches, self._bus_glitches),
                 (plan.offline, self._bus_offline),
+                (plan.reboot, self._reboot_board),
+                (plan.cable, self._pull_board_cable),
             ):
                 if n % every == 0:  # each on its own clock, all within the session's first minute
                     self._running.add(task := asyncio.create_task(fault(app), name="soak-fault"))
@@ -379,6 +435,41 @@ class Day:
         await asyncio.sleep(10.0)
         servos.clear_faults()
 
+    def _board(self) -> SimAdelinoBoard | None:
+        board = self._board_driver()
+        peer = board.peer if board is not None else None
+        return peer if isinstance(peer, SimAdelinoBoard) else None
+
+    async def _reboot_board(self, app: app_module.App) -> None:
+        board = self._board()
+        if board is None:
+            return
+        await asyncio.sleep(15.0)
+        board.reboot()
+        self.injected.board_reboots += 1
+
+    async def _pull_board_cable(self, app: app_module.App) -> None:
+        board = self._board()
+        if board is None:
+            return
+        await asyncio.sleep(25.0)
+        board.unplug()
+        self.injected.cable_pulls += 1
+        await asyncio.sleep(10.0)
+        board.plug()
+
+
+def back_within(sessions: list[list[dict[str, Any]]]) -> tuple[int, int]:
+    """(robot_offline events, those followed by robot_online in the same session)."""
+    offline = back = 0
+    for events in sessions:
+        types = [e["type"] for e in events]
+        for i, kind in enumerate(types):
+            if kind == "robot_offline":
+                offline += 1
+                back += "robot_online" in types[i:]
+    return offline, back
+
 
 # ---- the table -----------------------------------------------------------------------------------------
 def day_events(root: Path) -> list[list[dict[str, Any]]]:
@@ -398,10 +489,12 @@ def report(day: Day, wall_s: float, code: int) -> str:
     timeouts = sum(f.get("timeouts", 0) for f in bus.values())
     corrupt = sum(f.get("corrupt_replies", 0) for f in bus.values())
     lost = sum(1 for events in sessions if not events or events[-1]["type"] != "session_end")
+    offline, back = back_within(sessions)
     virtual_h = day.probes[-1].t_s / 3600 if day.probes else 0.0
     inj = day.injected
     lines = [
-        f"soak: {len(sessions)} sessions, {virtual_h:.1f} h of virtual time in {wall_s / 60:.1f} min"
+        f"soak ({day.config.servos.protocol}): {len(sessions)} sessions, {virtual_h:.1f} h of virtual time"
+        f" in {wall_s / 60:.1f} min"
         f" (exit {code})",
         "",
         "| what | figure |",
@@ -411,7 +504,9 @@ def report(day: Day, wall_s: float, code: int) -> str:
         f"| camera lost (injected / logged) | {inj.camera_losses} / {types['camera_lost']} |",
         f"| servo replies dropped (injected / timeouts) | {inj.dropped_replies} / {timeouts} |",
         f"| servo replies corrupted (injected / counted) | {inj.corrupt_replies} / {corrupt} |",
-        f"| servo bus offline (injected / robot_offline) | {inj.bus_offline} / {types['robot_offline']} |",
+        f"| servo bus offline (injected) | {inj.bus_offline} |",
+        f"| Adelino board rebooted / cable pulled (injected) | {inj.board_reboots} / {inj.cable_pulls} |",
+        f"| robot offline (logged / back within the same session) | {offline} / {back} |",
         f"| robot checks between sessions (restarted) | {types['robot_check']}"
         f" ({sum(1 for e in checks if e.get('restarted'))}) |",
         f"| sessions without their session_end (events lost) | {lost} |",
@@ -449,12 +544,15 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--sessions", type=int, default=104)
+    parser.add_argument(
+        "--protocol", choices=("dynamixel", "adelino"), default="dynamixel", help="the robot's servo protocol"
+    )
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--dir", type=Path, default=None, help="where the day's session folders go")
     args = parser.parse_args(argv)
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
-    config, pieces = load_all(None)
+    config, pieces = load_all(day_config(args.protocol))
     with tempfile.TemporaryDirectory(prefix="soak-") as tmp:
         root = args.dir or Path(tmp) / "sessions"
         day = Day(soak_config(config), args.sessions, args.seed, root)

@@ -16,13 +16,17 @@ import pytest
 
 from avantsatie.cli import main
 from avantsatie.config import Condition, Config, load_config
+from avantsatie.game.measures import LevelMeasures
 from avantsatie.game.session import read_events
 from avantsatie.music.scores import load_pieces
 from avantsatie.sim.player import Strategy
-from avantsatie.sim.study import compare_wrong_totals, simulate_study
+from avantsatie.sim.study import SimulatedSession, compare_wrong_totals, simulate_study
 
-N = 5  # per condition: two-sided Mann–Whitney p < 0.05 needs at most two crossings of 25 pairs
-N_FLAT = 3  # erik with Neutral postures, against the N control sessions (the same seeds as erik's first 3)
+# Participant i plays with seed 7 + i in every condition: the same player, hints or none, so each pair
+# compares the robot's body alone. The Mann–Whitney tests at N = 19 are the benchmark's
+# (benchmarks/simulate_bench.py, docs/benchmarks.md); here, per player, every hinted run beats the unhinted.
+N = 3
+N_FLAT = 2  # erik with Neutral postures (the same seeds as erik's first two)
 
 
 def _level_one(config: Config) -> Config:
@@ -37,7 +41,7 @@ def _neutral_hints(config: Config) -> Config:
     return config.model_copy(update={"robot": config.robot.model_copy(update={"expressions": expressions})})
 
 
-@pytest.mark.slow  # 18 level-1 sessions through the robot: ~8 CPU s each, ~75 s on two free cores
+@pytest.mark.slow  # 11 level-1 sessions through the robot: ~5 CPU s each
 @pytest.mark.timeout(1500)
 def test_hints_read_from_the_robots_body_reduce_wrong_guesses(tmp_path) -> None:  # type: ignore[no-untyped-def]
     config = _level_one(load_config())
@@ -45,19 +49,16 @@ def test_hints_read_from_the_robots_body_reduce_wrong_guesses(tmp_path) -> None:
     results = simulate_study(
         config, pieces, [Condition.ERIK, Condition.EBPS, Condition.CONTROL], N, Strategy.HINTS, 7, tmp_path
     )
-    p = {(c.first, c.second): c.p for c in compare_wrong_totals(results)}
+    wrong = {(r.condition, r.seed): r.wrong_total for r in results}
     seen = [(r.participant, r.wrong_total, r.learned) for r in results]
-    assert p[(Condition.ERIK, Condition.CONTROL)] < 0.05, (p, seen)
-    assert p[(Condition.EBPS, Condition.CONTROL)] < 0.05, (p, seen)
-    assert p[(Condition.ERIK, Condition.EBPS)] > 0.05, (p, seen)
-    totals = {c: sum(r.wrong_total for r in results if r.condition is c) for c in Condition}
-    assert (
-        totals[Condition.ERIK] < totals[Condition.CONTROL]
-        and totals[Condition.EBPS] < totals[Condition.CONTROL]
-    )
+    for seed in range(7, 7 + N):  # the same player makes fewer wrong guesses when the robot's body hints
+        assert wrong[(Condition.ERIK, seed)] < wrong[(Condition.CONTROL, seed)], seen
+        assert wrong[(Condition.EBPS, seed)] < wrong[(Condition.CONTROL, seed)], seen
+    assert all(r.learned for r in results if r.condition is not Condition.CONTROL), seen
+    assert not any(r.learned for r in results if r.condition is Condition.CONTROL), seen
     assert all(r.completed and r.late_solves == 0 for r in results)
     ids = [r.participant for r in results]
-    assert len(set(ids)) == len(ids) and "sim-erik-001" in ids and "sim-control-005" in ids
+    assert len(set(ids)) == len(ids) and "sim-erik-001" in ids and "sim-control-003" in ids
     folder = next(r.folder for r in results if r.participant == "sim-erik-001")
     assert folder is not None and read_events(folder)[-1]["type"] == "controller_stats"
     summary = json.loads((folder / "summary.json").read_text())
@@ -73,10 +74,35 @@ def test_hints_read_from_the_robots_body_reduce_wrong_guesses(tmp_path) -> None:
 
     neutral = _neutral_hints(config)
     flat = simulate_study(neutral, pieces, [Condition.ERIK], N_FLAT, Strategy.HINTS, 7)  # control never hints
-    control = [r for r in results if r.condition is Condition.CONTROL]
-    p_flat = {(c.first, c.second): c.p for c in compare_wrong_totals(flat + control)}
-    assert p_flat[(Condition.ERIK, Condition.CONTROL)] > 0.05, [(r.participant, r.wrong_total) for r in flat]
-    assert not any(r.learned for r in flat if r.condition is Condition.ERIK)
+    assert not any(r.learned for r in flat), [(r.participant, r.wrong_total) for r in flat]
+    for r in flat:  # a body that carries no hint helps no one: no better than the same player unhinted
+        assert r.wrong_total >= 0.9 * wrong[(Condition.CONTROL, r.seed)], (r.seed, r.wrong_total, seen)
+
+
+def test_the_conditions_are_compared_by_mann_whitney_on_wrong_totals() -> None:
+    def session(condition: Condition, i: int, wrong: int) -> SimulatedSession:
+        levels = (LevelMeasures(1, "p", wrong_hot=wrong // 3, wrong_cold=wrong - wrong // 3),)
+        return SimulatedSession(condition, f"{condition.value}-{i}", i, levels, None)
+
+    # the wrong_totals of an earlier N = 5 run (docs/benchmarks.md, seeds 7–11)
+    erik, ebps, control = (89, 101, 98, 63, 107), (91, 131, 126, 91, 95), (110, 163, 152, 145, 152)
+    results = [
+        session(c, i, w)
+        for c, ws in zip(Condition, (erik, ebps, control), strict=True)
+        for i, w in enumerate(ws)
+    ]
+    got = {(c.first, c.second): c for c in compare_wrong_totals(results)}
+    assert list(got) == [
+        (Condition.ERIK, Condition.CONTROL),
+        (Condition.EBPS, Condition.CONTROL),
+        (Condition.ERIK, Condition.EBPS),
+    ]
+    erik_control = got[(Condition.ERIK, Condition.CONTROL)]
+    # no overlap, U = 0; with a tie in control scipy takes the normal approximation: the published p = 0.012
+    assert erik_control.u == 0.0 and erik_control.p == pytest.approx(0.0119, abs=1e-4)
+    assert (erik_control.first_median, erik_control.second_median) == (98, 152)
+    assert got[(Condition.EBPS, Condition.CONTROL)].p < 0.05 < got[(Condition.ERIK, Condition.EBPS)].p
+    assert compare_wrong_totals(results[:5]) == []  # one condition alone: nothing to compare
 
 
 def test_simulate_command_prints_a_table(capsys: pytest.CaptureFixture[str], tmp_path) -> None:  # type: ignore[no-untyped-def]

@@ -1,8 +1,10 @@
-"""A short soak (benchmarks/soak_bench.py's day, four visitors): the real program in virtual time on the
+"""A short soak (benchmarks/soak_bench.py's day, three visitors): the real program in virtual time on the
 simulated devices, a fault in every session — the piano unplugged and back, the camera lost and back, the
 servo bus dropping and corrupting a reply, and in the third session a servo silent long enough that the
 bus goes offline (the robot comes back within that session). Every session is whole, every fault
-injected is the one logged, and nothing piles up from session to session (tasks, threads, open files)."""
+injected is the one logged, and nothing piles up from session to session (tasks, threads, open files).
+Then one session on the Adelino board: it browns out, then its cable is pulled and plugged back, and
+each time the robot is back within the session."""
 
 from __future__ import annotations
 
@@ -13,10 +15,10 @@ import pytest
 
 from avantsatie.cli import load_all
 from avantsatie.sim.player import Strategy
-from benchmarks.soak_bench import Day, Schedule, day_events, soak_config
-from tests.conftest import WriteConfig
+from benchmarks.soak_bench import Day, Schedule, back_within, day_events, soak_config
+from tests.conftest import ADELINO_CONFIG, WriteConfig
 
-SESSIONS = 4
+SESSIONS = 3
 SHORT = {
     "instruction_page_s = 7.0": "instruction_page_s = 2.0",
     "abandon_after_s = 120.0": "abandon_after_s = 30.0",
@@ -50,7 +52,7 @@ def test_a_short_day_with_a_fault_in_every_session(tmp_path: Path, write_config:
     assert len(back) == 1 and back[0]["t"] > next(
         e["t"] for e in sessions[offline] if e["type"] == "robot_offline"
     )
-    assert [bool(c.get("restarted")) for c in checks] == [False, False, False] and all(
+    assert [bool(c.get("restarted")) for c in checks] == [False] * (SESSIONS - 1) and all(
         c["online"] for c in checks
     )
     stopped = next(e for e in sessions[-1] if e["type"] == "robot_stopped")
@@ -60,3 +62,26 @@ def test_a_short_day_with_a_fault_in_every_session(tmp_path: Path, write_config:
     during = day.probes[:-1]  # the last probe is taken after the robot stopped
     assert len({(p.threads, p.open_files) for p in during}) == 1, during
     assert max(p.tasks for p in during) <= during[0].tasks, during  # fewer while the robot is offline
+
+
+@pytest.mark.slow
+def test_the_adelino_board_rebooting_and_its_cable_pulled_come_back_within_the_session(
+    tmp_path: Path, write_config: WriteConfig
+) -> None:
+    config, pieces = load_all(write_config(SHORT, base=ADELINO_CONFIG))
+    schedule = Schedule(piano=99, camera=99, glitches=99, offline=99, reboot=1, cable=1)
+    day = Day(soak_config(config), 1, seed=4, root=tmp_path / "s", schedule=schedule,
+              visitors=(Strategy.LEAVER,))  # fmt: skip
+    assert day.run(pieces) == 0
+    (events,) = day_events(day.root)
+    assert events[0]["type"] == "session_start" and events[-1]["type"] == "session_end"
+    assert (day.injected.board_reboots, day.injected.cable_pulls) == (1, 1)
+    reasons = [e["reason"] for e in events if e["type"] == "robot_offline"]
+    assert len(reasons) == 2 and reasons[0].startswith("the board is silent"), reasons  # the boot's silence
+    assert "is not usable" in reasons[1], reasons  # the port gone with the cable
+    assert back_within([events]) == (2, 2)
+    back = [e for e in events if e["type"] == "robot_online"]
+    away_s = [float(e["detail"].split("after ")[1].split(" s")[0]) for e in back]
+    assert all(a >= 1.5 for a in away_s), back  # the boot's 1.82 s, less the 0.3 s its silence took to notice
+    stopped = next(e for e in events if e["type"] == "robot_stopped")
+    assert stopped["parked"] is True

@@ -211,6 +211,7 @@ class AdelinoBoard(ServoDriverBase[BoardFaults]):
         on_online: Callable[[str], None] | None = None,
         park_filter: FilterConfig | None = None,
         control_rate_hz: float = 50.0,
+        virtual_wall: Callable[[], float] | None = None,
     ) -> None:
         plan = board_plan(servos, joints)
         super().__init__(
@@ -237,6 +238,10 @@ class AdelinoBoard(ServoDriverBase[BoardFaults]):
         self.deferred_frames = 0  # joint frames held back until an LED show was over
         self.last_state: StateFrame | None = None
         self._config = servos.adelino
+        # Real time: the wall clock the stall guards compare the clock with, and a keep-alive thread for a
+        # blocked loop. In virtual time (`virtual_wall`: the loop's own time) nothing stalls, so neither.
+        self._wall = virtual_wall or time.monotonic
+        self._keepalive_on_thread = virtual_wall is None
         self._park_filter = park_filter or FilterConfig()
         self._period_s = 1.0 / control_rate_hz
         self._link: _BoardLink | None = None
@@ -306,7 +311,7 @@ class AdelinoBoard(ServoDriverBase[BoardFaults]):
         previous = self.last_state
         self.last_state = item
         self._last_state_clock = self._clock.now()
-        self._last_state_wall = time.monotonic()
+        self._last_state_wall = self._wall()
         if self._run >= READY_FRAMES:
             self._ready.set()
         if item.watchdog_tripped and (previous is None or not previous.watchdog_tripped) and self.online:
@@ -324,7 +329,7 @@ class AdelinoBoard(ServoDriverBase[BoardFaults]):
 
     async def _wait_ready(self, timeout_s: float | None) -> bool:
         """Until the run of fresh frames (True), or `timeout_s` of clock *and* wall time (False)."""
-        began_clock, began_wall = self._clock.now(), time.monotonic()
+        began_clock, began_wall = self._clock.now(), self._wall()
         while not self._ready.is_set():
             if self._closed or self._link is None or not self._link.alive:
                 return False
@@ -366,17 +371,18 @@ class AdelinoBoard(ServoDriverBase[BoardFaults]):
     def _take_over(self) -> None:
         """The board is up: hold what it holds, and from now on a frame at least every keepalive_s."""
         assert self.last_state is not None
-        self._last_echo_clock, self._last_echo_wall = self._clock.now(), time.monotonic()
+        self._last_echo_clock, self._last_echo_wall = self._clock.now(), self._wall()
         self._sent.clear()
         self._expression = None  # a restarted board shows nothing: the next face is sent
         self.goal_rad = self.present_rad
         widths = tuple(min(ap.PULSE_MAX_US, max(ap.PULSE_MIN_US, w)) for w in self.last_state.widths_us)
         self._send_widths(widths)
         self._stop_keepalive = threading.Event()
-        self._keepalive_thread = threading.Thread(
-            target=self._keepalive, args=(self._stop_keepalive,), name="adelino-keepalive", daemon=True
-        )
-        self._keepalive_thread.start()
+        if self._keepalive_on_thread:
+            self._keepalive_thread = threading.Thread(
+                target=self._keepalive, args=(self._stop_keepalive,), name="adelino-keepalive", daemon=True
+            )
+            self._keepalive_thread.start()
 
     # --- commands --------------------------------------------------------------------------------
 
@@ -405,7 +411,7 @@ class AdelinoBoard(ServoDriverBase[BoardFaults]):
             self._widths = widths
             if not self._sent or self._sent[-1] != widths:  # a robot at rest repeats one frame: the
                 self._sent.append(widths)  # history keeps distinct ones, so a late echo still matches
-            self._last_send_wall = time.monotonic()
+            self._last_send_wall = self._wall()
             self._last_send_clock = self._clock.now()
             self.frames_sent += copies
         return True
@@ -419,7 +425,7 @@ class AdelinoBoard(ServoDriverBase[BoardFaults]):
         while not stop.wait(gap_s / 4):
             with self._state_lock:
                 widths, last = self._widths, self._last_send_wall
-                if widths is None or time.monotonic() - last < gap_s or self._quiet():
+                if widths is None or self._wall() - last < gap_s or self._quiet():
                     continue
                 if not self.online or not self._send_widths(widths):
                     return
@@ -501,12 +507,12 @@ class AdelinoBoard(ServoDriverBase[BoardFaults]):
     def _elapsed(self, clock_t: float, wall_t: float) -> float:
         """Seconds since an event, as the shorter of clock and wall time: a sped-up simulation or a stalled
         loop alone never reads as a silent board."""
-        return min(self._clock.now() - clock_t, time.monotonic() - wall_t)
+        return min(self._clock.now() - clock_t, self._wall() - wall_t)
 
     async def _supervise(self) -> None:
         """Per board period: re-send the last frame if none went out lately; check silence and echo."""
         config = self._config
-        last_wall = time.monotonic()
+        last_wall = self._wall()
         async for _tick in ticks(self._clock, ap.STATE_PERIOD_S):
             if not self.online or self._closed:
                 return
@@ -521,13 +527,13 @@ class AdelinoBoard(ServoDriverBase[BoardFaults]):
             ):
                 self._count(0, keepalives=1)
                 self._send_widths(self._widths)
-            wall = time.monotonic()
+            wall = self._wall()
             stalled, last_wall = wall - last_wall > config.silence_s / 2, wall
             if stalled:
                 continue  # the loop itself stalled: what the port read meanwhile is not processed yet
             for _ in range(_GRACE_TURNS):  # let the port's reader run before judging the board
                 await asyncio.sleep(0)
-            if time.monotonic() - wall > config.silence_s / 2:
+            if self._wall() - wall > config.silence_s / 2:
                 continue  # stalled while the reader ran (another thread held the GIL): judge next tick
             silent = self._elapsed(self._last_state_clock, self._last_state_wall)
             if silent > config.silence_s:

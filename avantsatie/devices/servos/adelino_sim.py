@@ -39,7 +39,7 @@ import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from avantsatie.clock import Clock, ManualClock, ticks
+from avantsatie.clock import Clock, MonotonicClock, ticks
 from avantsatie.config import AdelinoTwinConfig
 from avantsatie.devices.servos import adelino_protocol as ap
 from avantsatie.devices.servos.adelino_calibration import JointCalibration
@@ -201,7 +201,8 @@ class SimAdelinoBoard:
 
     def start(self) -> None:
         """Open the pty pair and run the firmware on a thread of its own, with its own event loop; on a
-        virtual clock (a ManualClock), on the running loop.
+        virtual clock (any but the real `MonotonicClock`: a test's ManualClock, a day's loop time), on the
+        running loop.
 
         Its own thread makes it a separate device, like the board's own processor: however long the
         program's loop stalls, the twin reads its port and judges its watchdog on time (they share only
@@ -210,7 +211,7 @@ class SimAdelinoBoard:
         if self.pty.is_open:
             return
         self.pty.open()
-        if not isinstance(self._clock, ManualClock):
+        if isinstance(self._clock, MonotonicClock):
             loop = asyncio.new_event_loop()
             self._loop = loop
             self._stop = loop.create_future()

@@ -20,7 +20,6 @@ import dataclasses
 import logging
 import math
 import threading
-import time
 from collections.abc import Callable, Sequence
 from typing import Generic, Self, TypeVar
 
@@ -73,7 +72,7 @@ class ServoDriverBase(Generic[Faults]):
         self._reconnect_s = reconnect_s
         self._rejoin: MotionFilter | None = None
         self._recoverable = True
-        self._offline_since_wall = -math.inf
+        self._offline_since_s = -math.inf  # on the clock: the session's seconds, as its events
         self._closed = False
 
     # --- fault counters (any thread) -------------------------------------------------------------
@@ -110,7 +109,7 @@ class ServoDriverBase(Generic[Faults]):
         self.online = False
         self._recoverable = recoverable and not self._closed
         self.offline_reason = reason
-        self._offline_since_wall = time.monotonic()
+        self._offline_since_s = self._clock.now()
         self._rejoin = None
         logger.error("robot offline: %s", reason)
         await self._make_safe(reason)
@@ -136,7 +135,7 @@ class ServoDriverBase(Generic[Faults]):
 
     def _back_online(self, held_rad: Sequence[float]) -> None:
         """The device answers again: online, and the goals rejoin the controller from `held_rad`."""
-        away_s = time.monotonic() - self._offline_since_wall
+        away_s = self._clock.now() - self._offline_since_s
         self._rejoin = MotionFilter.from_config(
             self._filter_config, self._min_rad, self._max_rad, self._control_rate_hz, list(held_rad)
         )

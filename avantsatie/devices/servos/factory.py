@@ -100,8 +100,16 @@ async def open_servo_bus(
             [f"--speed: {clock.speed:g} with a real servo bus (expected 1: a real robot is never sped up)"]
         )
     if servos.protocol == "adelino":
-        return await _open_adelino(
-            servos, joints, clock, port, on_offline, on_online, sim_start_rad, park_filter, control_rate_hz
+        return await open_adelino_board(
+            servos,
+            joints,
+            clock,
+            port,
+            on_offline=on_offline,
+            on_online=on_online,
+            sim_start_rad=sim_start_rad,
+            park_filter=park_filter,
+            control_rate_hz=control_rate_hz,
         )
     servo_plan(servos, joints)
     sim: SimServoBus | None = None
@@ -131,17 +139,23 @@ async def open_servo_bus(
     )
 
 
-async def _open_adelino(
+async def open_adelino_board(
     servos: ServosConfig,
     joints: Sequence[JointConfig],
     clock: Clock,
-    port: str | None,
-    on_offline: Callable[[str], None] | None,
-    on_online: Callable[[str], None] | None,
-    sim_start_rad: Sequence[float] | None,
-    park_filter: FilterConfig | None,
-    control_rate_hz: float,
+    port: str | None = None,
+    *,
+    on_offline: Callable[[str], None] | None = None,
+    on_online: Callable[[str], None] | None = None,
+    sim_start_rad: Sequence[float] | None = None,
+    park_filter: FilterConfig | None = None,
+    control_rate_hz: float = 50.0,
+    virtual_wall: Callable[[], float] | None = None,
 ) -> AdelinoBoard:
+    """`open_servo_bus` for protocol "adelino". `virtual_wall` is for a day in virtual time only (its loop's
+    time, with the twin: `AdelinoBoard`'s stall guards then need no wall clock)."""
+    if virtual_wall is not None and (port is not None or servos.backend == Backend.REAL):
+        raise ConfigError(["virtual time drives the simulated board only, never a real port"])
     calibrations = board_plan(servos, joints)
     sim: SimAdelinoBoard | None = None
     if port is None and servos.backend == Backend.SIM:
@@ -163,6 +177,7 @@ async def _open_adelino(
         on_online=on_online,
         park_filter=park_filter,
         control_rate_hz=control_rate_hz,
+        virtual_wall=virtual_wall,
     )
     try:
         board.attach(await open_board_link(port, servos.baud, board.receive))
