@@ -37,7 +37,7 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m mypy
-	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(BIN)/python -m pytest -q -n 2 --dist worksteal
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(BIN)/python -m pytest -q -n 3 --dist worksteal
 
 bench: $(STAMP)
 	@for b in benchmarks/*.py; do echo "== $$b"; SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(BIN)/python $$b || exit 1; done

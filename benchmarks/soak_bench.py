@@ -84,6 +84,10 @@ class Schedule:
     gap_s: tuple[float, float] = GAP_S
 
 
+# The board's day is run shorter (its twin's 50 state frames a second over a pty cost about three times the
+# CPU per game second of the in-process Dynamixel bus), so its faults come more often.
+ADELINO_SCHEDULE = Schedule(reboot=3, cable=4)
+
 HANDOVER_STEP_S = 0.0005  # real seconds the loop waits at a time for bytes a pty is handing over
 HANDOVER_MAX_S = 0.05  # and at most this long before its next jump (a byte never coming is a fault)
 
@@ -555,7 +559,8 @@ def main(argv: list[str] | None = None) -> int:
     config, pieces = load_all(day_config(args.protocol))
     with tempfile.TemporaryDirectory(prefix="soak-") as tmp:
         root = args.dir or Path(tmp) / "sessions"
-        day = Day(soak_config(config), args.sessions, args.seed, root)
+        schedule = ADELINO_SCHEDULE if args.protocol == "adelino" else Schedule()
+        day = Day(soak_config(config), args.sessions, args.seed, root, schedule)
         start = time.monotonic()
         code = day.run(pieces)
         print(report(day, time.monotonic() - start, code))
