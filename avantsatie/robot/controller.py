@@ -59,6 +59,11 @@ PARK_TOLERANCE_RAD = math.radians(0.2)
 PRECISE_WAKE_S = 0.0015
 STATS_WINDOW = 3000  # samples (a minute at 50 Hz) behind each percentile; the whole run's memory stays flat
 MAX_SOLVE_FAILURES = 25  # solves failing in a row (half a second at 50 Hz) before the robot goes offline
+CPU_SAMPLE_EVERY = 8  # ticks: the CPU per tick is measured on one in this many
+
+
+def _no_cpu() -> float:
+    return 0.0
 
 
 class JointSink(Protocol):
@@ -205,6 +210,7 @@ class Controller:
         self._face_source = face_source
         self._solution = np.array(start, dtype=np.float64)
         self._pending: asyncio.Future[_Solved] | None = None
+        self._cpu_now: Callable[[], float] = time.thread_time  # this tick's CPU clock (`step`)
         self._own_executor = executor is None  # then one worker thread per run(), shut down when it ends
         self._executor: Executor | None = executor
         self._eye_m: Vec3 = self._face_position(self.output_rad)
@@ -268,27 +274,30 @@ class Controller:
 
     async def step(self, tick: Tick) -> FloatArray:
         """One tick: arbiter → synthesizer → layers → filter → one write. Returns the joints commanded."""
-        cpu_start = time.thread_time()
+        # The CPU a tick takes, on every CPU_SAMPLE_EVERY-th tick: reading a thread's CPU time is a system
+        # call (tens of µs under load, six per tick), the wall clock is not.
+        self._cpu_now = time.thread_time if tick.index % CPU_SAMPLE_EVERY == 0 else _no_cpu
+        cpu_start = self._cpu_now()
         now = tick.deadline
         intent = self._intent_source()
         face = self._face_source()
         self.nod.follow(intent.nod_seq, now)
         self.mix = self.blend.update(intent.expression, now)
         direction = self.gaze.update(now, intent.gaze, face, self._eye_m)
-        cpu = time.thread_time() - cpu_start
+        cpu = self._cpu_now() - cpu_start
         posture, solve_cpu = await self._solve(
             self.mix, direction, tick.deadline + self.solve_budget * self.period_s
         )
-        cpu_start = time.thread_time()
+        cpu_start = self._cpu_now()
         lo, hi = self.chain.min_rad, self.chain.max_rad
         nodded = add_within_limits(posture, self.nod.offsets(now), lo, hi, self._parallel)
         setpoint = np.minimum(np.maximum(nodded + self.breathing.offsets(now), lo), hi)  # np.clip, cheaper
         for _ in range(tick.skipped + 1):  # a skipped tick's period still passed for the joints
             self.output_rad = self.motion.step(setpoint)
         self._eye_m = self._face_position(self.output_rad)
-        cpu += time.thread_time() - cpu_start
+        cpu += self._cpu_now() - cpu_start
         await self._write(self.output_rad)
-        self._record(tick, cpu + solve_cpu)
+        self._record(tick, cpu + solve_cpu if self._cpu_now is not _no_cpu else None)
         return self.output_rad
 
     async def park(self, timeout_s: float = 5.0) -> bool:
@@ -359,9 +368,10 @@ class Controller:
         return self._solution, solved.cpu_s
 
     def _timed_solve(self, mix: ExpressionMix, direction: Vec3) -> _Solved:
-        wall, cpu = time.perf_counter(), time.thread_time()
+        cpu_now = self._cpu_now
+        wall, cpu = time.perf_counter(), cpu_now()
         angles = self.chain.clamp(self.synthesizer.synthesize(mix, direction))
-        return _Solved(angles, time.perf_counter() - wall, time.thread_time() - cpu)
+        return _Solved(angles, time.perf_counter() - wall, cpu_now() - cpu)
 
     async def _write(self, angles_rad: FloatArray) -> None:
         try:
@@ -371,12 +381,13 @@ class Controller:
             if self.stats.write_errors == 1 or self.stats.write_errors % 500 == 0:
                 logger.warning("servo write failed (%d so far): %s", self.stats.write_errors, err)
 
-    def _record(self, tick: Tick, cpu_s: float) -> None:
+    def _record(self, tick: Tick, cpu_s: float | None) -> None:
         stats = self.stats
         stats.ticks += 1
         stats.missed += tick.skipped
         stats.lateness_s.append(tick.lateness_s)
-        stats.cpu_s.append(cpu_s)
+        if cpu_s is not None:
+            stats.cpu_s.append(cpu_s)
         if tick.deadline >= self._next_log:
             if stats.ticks > 1 and logger.isEnabledFor(logging.INFO):  # the line takes six percentiles
                 logger.info("controller: %s", stats.log_line())

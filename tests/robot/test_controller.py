@@ -17,7 +17,7 @@ from avantsatie.config import Condition, Config, load_config
 from avantsatie.errors import DeviceError
 from avantsatie.messages import FACE, Expression, FaceTarget, GazeKind, GazeTarget, RobotIntent, Vec3
 from avantsatie.music.keys import KeyLayout
-from avantsatie.robot.controller import Controller, ControllerStats, Samples
+from avantsatie.robot.controller import CPU_SAMPLE_EVERY, Controller, ControllerStats, Samples
 from avantsatie.robot.synthesis import ExpressionMix, make_synthesizer
 
 CONFIG = load_config()
@@ -583,8 +583,11 @@ async def test_an_all_day_run_keeps_the_controller_statistics_bounded() -> None:
     await task
     stats = controller.stats
     assert stats.ticks >= 120
-    for series in (stats.lateness_s, stats.cpu_s):  # one sample per tick
-        assert len(series) == 50 and series.count == stats.ticks
+    assert len(stats.lateness_s) == 50 and stats.lateness_s.count == stats.ticks  # one sample per tick
+    # the CPU on one tick in CPU_SAMPLE_EVERY (ticks 0, 8, 16, …): its window fills as slowly
+    assert stats.cpu_s.count == -(-stats.ticks // CPU_SAMPLE_EVERY) and len(stats.cpu_s) == min(
+        50, stats.cpu_s.count
+    )
     assert set(stats.summary()) == SUMMARY_KEYS
 
 
