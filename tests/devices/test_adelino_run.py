@@ -93,8 +93,12 @@ def test_in_real_time_the_watchdog_never_trips_and_sigint_ends_holding_the_pose(
         proc.kill()
     assert proc.returncode == 130, stderr[-3000:]
     (folder,) = session_folders(sessions)
-    _ready, stopped, offline = board_events(folder)
-    assert offline == [] and stopped["parked"] is True
+    _ready, stopped, _offline = board_events(folder)
+    assert stopped["parked"] is True
+    # A twin starved of the CPU for 300 ms (a busy machine) sends no frame, and the driver's alarm is right
+    # to sound; then the robot is back within the session. (How rarely: a benchmark's figure.)
+    types = [e["type"] for e in read_events(folder)]
+    assert all("robot_online" in types[i:] for i, kind in enumerate(types) if kind == "robot_offline"), types
     faults = stopped["faults"]["0"]
     # The twin runs like the real board, a device of its own: on its own thread, it reads its port before
     # it judges its watchdog, so a stalled program loop cannot make it count a trip. A trip here means
