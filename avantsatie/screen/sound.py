@@ -27,6 +27,7 @@ SAMPLE_RATE_HZ = 44_100
 RELEASE_S = 0.12  # the damper: how long a tone takes to die away after its duration
 ATTACK_S = 0.004
 MAX_PARTIALS = 12
+DETUNE = 0.0003  # each of a note's two strings, relative
 INHARMONICITY = 0.0004  # string stiffness B: partial k sits at k·f0·sqrt(1 + B·k²)
 
 
@@ -52,15 +53,21 @@ def piano_tone(note: int, duration_s: float, sample_rate_hz: int = SAMPLE_RATE_H
     n = int((duration_s + RELEASE_S) * sample_rate_hz)
     t = np.arange(n, dtype=np.float64) / sample_rate_hz
     ring_s = 1.6 * (261.6 / f0) ** 0.5  # lower strings ring longer
-    wave = np.zeros(n)
+    t32 = t.astype(np.float32)
+    wave = np.zeros(n, dtype=np.float32)
     for k in range(1, MAX_PARTIALS + 1):
         fk = k * f0 * np.sqrt(1.0 + INHARMONICITY * k * k)
         if fk >= sample_rate_hz * 0.45:
             break
         amplitude = 1.0 / k**1.1 * (1.0 if k < 7 else 0.6)  # the hammer excites low partials most
-        envelope = np.exp(-t / (ring_s / k**0.8))
-        for detune in (0.9997, 1.0003):  # two strings per note beat slowly: a warmer sound
-            wave += amplitude * envelope * np.sin(2 * np.pi * fk * detune * t)
+        envelope = np.exp((-(k**0.8) / ring_s) * t32)
+        # Two strings per note, detuned by ±DETUNE, beat slowly (a warmer sound):
+        # sin(ω(1 − d)t) + sin(ω(1 + d)t) = 2 sin(ωt) cos(ωdt). The phase is kept in float64 and wrapped
+        # to one turn, so the sines can be taken in float32 (NumPy's vectorised ones, several times faster).
+        phase = 2 * np.pi * fk * t
+        fast = np.sin(np.mod(phase, 2 * np.pi).astype(np.float32))
+        beat = np.cos((DETUNE * phase).astype(np.float32))
+        wave += (2 * amplitude) * envelope * fast * beat
     attack = np.clip(t / ATTACK_S, 0.0, 1.0)
     release = np.clip((duration_s + RELEASE_S - t) / RELEASE_S, 0.0, 1.0)
     wave *= attack * release**2
@@ -113,7 +120,7 @@ class SynthPlayer:
         return sound
 
     def prepare(self, tones: Iterable[tuple[int, float]]) -> None:
-        """Synthesise these (note, duration) tones now (a 2 s tone takes ~30 ms), so no replay waits.
+        """Synthesise these (note, duration) tones now (a 2 s tone takes ~25 ms of CPU), so no replay waits.
 
         Blocking; NumPy releases the GIL, so the app can run it with asyncio.to_thread at start-up.
         """
