@@ -505,7 +505,7 @@ def report(day: Day, wall_s: float, code: int) -> str:
         "|---|---|",
         "| sessions by outcome | " + ", ".join(f"{n} {k}" for k, n in sorted(outcomes.items())) + " |",
         f"| piano unplugged (injected / logged) | {inj.piano_unplugs} / {types['piano_disconnected']} |",
-        f"| camera lost (injected / logged) | {inj.camera_losses} / {types['camera_lost']} |",
+        f"| camera lost (injected / logged) | {inj.camera_losses} / {types['camera_disconnected']} |",
         f"| servo replies dropped (injected / timeouts) | {inj.dropped_replies} / {timeouts} |",
         f"| servo replies corrupted (injected / counted) | {inj.corrupt_replies} / {corrupt} |",
         f"| servo bus offline (injected) | {inj.bus_offline} |",

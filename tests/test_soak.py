@@ -42,7 +42,7 @@ def test_a_short_day_with_a_fault_in_every_session(tmp_path: Path, write_config:
     injected = day.injected
     assert injected.piano_unplugs == SESSIONS == types.count("piano_disconnected")
     assert types.count("piano_connected") == SESSIONS + 1  # at start-up, then back after each unplug
-    assert injected.camera_losses == SESSIONS
+    assert injected.camera_losses == SESSIONS == types.count("camera_disconnected")
     assert injected.bus_offline == 1 == types.count("robot_offline")
     checks = [e for events in sessions for e in events if e["type"] == "robot_check"]
     assert len(checks) == SESSIONS - 1  # before each session but the first
