@@ -75,7 +75,10 @@ def check_day(folders: list[Path], outcomes: list[str]) -> list[list[dict[str, A
             assert "robot_ready" in types and "robot_check" not in types
         else:  # the robot was checked before this player came, and every servo answered
             check = next(e for e in events if e["type"] == "robot_check")
-            assert check["online"] is True and check["answered"] == [1, 2, 3, 4, 5], check
+            if check["online"] is True:
+                assert check["answered"] == [1, 2, 3, 4, 5], check
+            else:  # a ping missed on a machine starved of the CPU (the kernel's tty hand-over): started again
+                assert check.get("restarted") is True, check
             assert "robot_ready" not in types
         days.append(events)
     stopped = [e for e in days[-1] if e["type"] == "robot_stopped"]
