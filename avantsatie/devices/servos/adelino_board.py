@@ -64,7 +64,9 @@ from avantsatie.robot.motion_filter import MotionFilter
 logger = logging.getLogger(__name__)
 
 DEVICE = "Adelino board"
-ECHO_HISTORY = 32  # a state frame may echo any of the last this many distinct frames we sent (it lags)
+# Distinct frames we sent that a state frame may echo: it lags (sped up on a starved machine, by a game second
+# and more: 50 frames a game second while the arm moves).
+ECHO_HISTORY = 256
 HOLD_COPIES = 3  # the last frame is sent this many times: there is no acknowledgement to retry on
 _GRACE_TURNS = 4  # loop turns the port's reader gets before a silence or a wrong echo is judged
 PARK_TIMEOUT_S = 5.0  # game seconds for the offline park before the frames stop anyway
