@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import asyncio
+import logging
 import math
 import threading
 from collections.abc import Callable
 from functools import cache
 
+import cv2
 import numpy as np
 import pytest
 
@@ -16,7 +18,7 @@ from avantsatie.config import CameraConfig, CameraTwinConfig, load_config
 from avantsatie.devices.camera.faces import EYE_LINE_FRACTION, Face
 from avantsatie.devices.camera.mode import CameraMode
 from avantsatie.devices.camera.model import CameraModel
-from avantsatie.devices.camera.sim import SimCamera
+from avantsatie.devices.camera.sim import SimCamera, TwinDevice
 from avantsatie.devices.camera.tracker import (
     CameraState,
     FaceTracker,
@@ -300,6 +302,36 @@ def test_a_camera_that_gives_4_3_where_16_9_was_asked_is_modelled_as_it_is_not_s
     last = targets[-1]
     assert last is not None and last.visible
     assert float(np.linalg.norm(np.subtract(last.position_m, head))) < 0.1
+
+
+def test_the_twin_is_asked_and_read_back_by_the_real_drivers_negotiation(
+    caplog: pytest.LogCaptureFixture, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The twin's mode is what the webcam's own code (`negotiate`) asks of its device and reads back: MJPG
+    first, the size, the rate, the exposure; its warnings are the webcam's, word for word."""
+    asked: list[tuple[int, float]] = []
+    original = TwinDevice.set
+
+    def recording_set(self: TwinDevice, prop: int, value: float, /) -> bool:
+        asked.append((prop, value))
+        return original(self, prop, value)
+
+    monkeypatch.setattr(TwinDevice, "set", recording_set)
+    twin = CameraTwinConfig(width=640, height=480, fps=10.0, fourcc="YUYV")
+    config = LEVEL.model_copy(update={"sim": twin, "auto_exposure": False, "exposure": 120.0})
+    with caplog.at_level(logging.INFO):
+        camera = SimCamera(config, lambda: None)
+    assert asked[0] == (cv2.CAP_PROP_FOURCC, cv2.VideoWriter.fourcc(*"MJPG"))
+    assert (cv2.CAP_PROP_FRAME_WIDTH, 1280) in asked and (cv2.CAP_PROP_EXPOSURE, 120.0) in asked
+    assert camera.mode == CameraMode(640, 480, 10.0, "YUYV")
+    frame = camera.render(None)
+    assert frame.shape == (480, 640, 3)
+    assert "gives 640×480 YUYV at 10 fps" in caplog.text and "not the 1280×720 asked" in caplog.text
+    assert "gives 10 fps (expected at least 20" in caplog.text and "sends YUYV, not the MJPG" in caplog.text
+    caplog.clear()
+    with caplog.at_level(logging.INFO):
+        as_asked = SimCamera(LEVEL, lambda: None)
+    assert as_asked.mode == CameraMode(1280, 720, 30.0, "MJPG") and "WARNING" not in caplog.text
 
 
 def test_the_twin_loses_frames_and_the_camera_state_says_when_none_come() -> None:

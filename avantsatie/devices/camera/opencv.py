@@ -3,8 +3,8 @@
 A device (an index, /dev/video2, or a stable /dev/v4l/by-id/… name, which survives two cameras swapping
 their indices) is opened through V4L2 and asked for MJPG at the configured size and fps, with the
 configured exposure (`auto_exposure`, or a fixed `exposure`); what it really gives is read back, logged
-and kept as `mode` (mode.py says what is wrong with it). Frames are passed on as they are, never
-stretched to the configured size.
+and kept as `mode` (`negotiate` in mode.py, which the simulated camera runs too). Frames are passed on
+as they are, never stretched to the configured size.
 """
 
 from __future__ import annotations
@@ -22,14 +22,11 @@ import cv2
 import numpy as np
 
 from avantsatie.config import CameraConfig
-from avantsatie.devices.camera.mode import WANTED_FOURCC, CameraMode, fourcc_text, mode_warnings
+from avantsatie.devices.camera.mode import CameraMode, negotiate, read_back
 
 logger = logging.getLogger(__name__)
 
 RECONNECT_S = 1.0  # how long the capture thread waits before it tries to open the camera again
-# OpenCV's V4L2 backend takes V4L2's own values for auto exposure (1 manual, 3 aperture priority); older
-# builds took 0.25 and 0.75. Both are tried, and what the camera reports is logged.
-AUTO_EXPOSURE_VALUES = {True: (3.0, 0.75), False: (1.0, 0.25)}
 
 
 def device_kind(device: int | str) -> str:
@@ -131,50 +128,16 @@ class OpenCVCamera:
                 return None
             source = int(self.device) if self.kind == "index" else str(self.device)
             capture = self._open_capture(source, cv2.CAP_V4L2)
-            if capture.isOpened():
-                self._ask(capture)
         if not capture.isOpened():
             capture.release()
             self._report_down("cannot be opened (unplugged, busy, or not a camera)")
             return None
-        self.mode = self._read_back(capture)
-        logger.info("camera %s: gives %s", self.device, self.mode.describe())
-        if not self.is_file:
-            for warning in mode_warnings(self.config, self.mode):
-                logger.warning("camera %s: %s", self.device, warning)
+        if self.is_file:  # a file gives what it holds: nothing to ask
+            self.mode = read_back(capture)
+            logger.info("camera %s: gives %s", self.device, self.mode.describe())
+        else:
+            self.mode = negotiate(capture, self.config, str(self.device))
         return capture
-
-    def _ask(self, capture: Any) -> None:
-        """MJPG first (a USB-2 camera gives its full rate only compressed), then size, rate, exposure."""
-        capture.set(cv2.CAP_PROP_FOURCC, cv2.VideoWriter.fourcc(*WANTED_FOURCC))
-        capture.set(cv2.CAP_PROP_FRAME_WIDTH, self.size[0])
-        capture.set(cv2.CAP_PROP_FRAME_HEIGHT, self.size[1])
-        capture.set(cv2.CAP_PROP_FPS, self.fps)
-        capture.set(cv2.CAP_PROP_BUFFERSIZE, 1)
-        auto = self.config.auto_exposure
-        for value in AUTO_EXPOSURE_VALUES[auto]:
-            if (
-                capture.set(cv2.CAP_PROP_AUTO_EXPOSURE, value)
-                and capture.get(cv2.CAP_PROP_AUTO_EXPOSURE) == value
-            ):
-                break
-        if not auto and self.config.exposure is not None:
-            capture.set(cv2.CAP_PROP_EXPOSURE, self.config.exposure)
-        logger.info(
-            "camera %s: auto exposure %s (the camera reports %g), exposure %g",
-            self.device,
-            "on" if auto else "off",
-            capture.get(cv2.CAP_PROP_AUTO_EXPOSURE),
-            capture.get(cv2.CAP_PROP_EXPOSURE),
-        )
-
-    def _read_back(self, capture: Any) -> CameraMode:
-        return CameraMode(
-            int(capture.get(cv2.CAP_PROP_FRAME_WIDTH)),
-            int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT)),
-            float(capture.get(cv2.CAP_PROP_FPS)),
-            fourcc_text(capture.get(cv2.CAP_PROP_FOURCC)),
-        )
 
     def _report_down(self, reason: str) -> None:
         if not self._down_logged:

@@ -11,8 +11,10 @@ of the head towards the lens) is drawn as hair, not as a face. Sensor noise is a
 webcam's, and the detector loses a player who looks down at the keys as it would lose a real one.
 
 Like a real webcam it need not give what was asked (`[camera.sim]`): another size (rendered at it, with
-the configured horizontal field of view, as a 4:3 sensor's mode shows), another pixel format and rate
-(reported in `mode`; a slower camera has no new frame for some grabs), and lost frames (`frame_loss`).
+the configured horizontal field of view, as a 4:3 sensor's mode shows), another pixel format and rate (a
+slower camera has no new frame for some grabs), and lost frames (`frame_loss`). It is asked and read back
+through the real driver's own `negotiate` (mode.py) on `TwinDevice`'s properties, so what it gives is
+logged, warned about and kept in `mode` by the same code as a webcam's.
 And the room is not empty: `spectators` walk to and fro behind the play area, facing the screen (their
 faces smaller than the player's: farther), and the projector's light on everything changes as its
 screens do (`light_swing`). Their time is the frames' (1/fps per rendered frame).
@@ -27,8 +29,8 @@ from collections.abc import Callable
 import cv2
 import numpy as np
 
-from avantsatie.config import PACKAGE_DATA, CameraConfig
-from avantsatie.devices.camera.mode import CameraMode
+from avantsatie.config import PACKAGE_DATA, CameraConfig, CameraTwinConfig
+from avantsatie.devices.camera.mode import negotiate
 from avantsatie.devices.camera.model import CameraModel
 from avantsatie.messages import HeadPose, Vec3
 
@@ -78,6 +80,29 @@ NOISE_SIGMA = 3.0  # grey levels of sensor noise
 NOISE_PAD = 64  # the noise bank is this much larger than a frame; each frame uses a random window of it
 
 
+class TwinDevice:
+    """The simulated webcam's device as OpenCV shows one: it takes what is asked where `[camera.sim]`
+    leaves it free (0: as asked) and reports what it gives (`VideoCapture.set`/`get`)."""
+
+    def __init__(self, twin: CameraTwinConfig) -> None:
+        self.twin = twin
+        self.props: dict[int, float] = {}
+
+    def set(self, prop: int, value: float, /) -> bool:
+        twin = self.twin
+        gives = {
+            cv2.CAP_PROP_FRAME_WIDTH: twin.width or value,
+            cv2.CAP_PROP_FRAME_HEIGHT: twin.height or value,
+            cv2.CAP_PROP_FPS: twin.fps or value,
+            cv2.CAP_PROP_FOURCC: float(cv2.VideoWriter.fourcc(*twin.fourcc)),
+        }
+        self.props[prop] = float(gives.get(prop, value))
+        return True
+
+    def get(self, prop: int, /) -> float:
+        return self.props.get(prop, 0.0)
+
+
 class SimCamera:
     """A frame source rendering the simulated play area at frame time from the camera's pose.
 
@@ -97,9 +122,9 @@ class SimCamera:
         noise_sigma: float = NOISE_SIGMA,
     ) -> None:
         twin = config.sim
-        given = {"width": twin.width or config.width, "height": twin.height or config.height}
+        self.mode = negotiate(TwinDevice(twin), config, "(simulated)")
+        given = {"width": self.mode.width_px, "height": self.mode.height_px}
         self.camera = CameraModel.from_config(config.model_copy(update=given))
-        self.mode = CameraMode(given["width"], given["height"], twin.fps or config.fps, twin.fourcc)
         self._frames_per_grab = min(1.0, self.mode.fps / config.fps)  # grabs come at the asked rate
         self._frame_loss = twin.frame_loss
         self._grabs = 0
