@@ -408,6 +408,21 @@ class AdelinoTwinConfig(Model):
     # While the LED matrix is shown interrupts are off (30 µs per WS2812B pixel): the UART keeps this many
     # bytes (its 2-byte buffer and the one arriving); the rest that arrive meanwhile are lost.
     uart_buffer_bytes: Annotated[int, Field(ge=1, le=64)] = 3
+    # The firmware detaches every servo around a show; a servo whose pulse is high at that instant keeps
+    # its pin high until it is re-attached and serviced: a pulse stretched to 2.7–30 ms (measured), which
+    # the servo reads as past the end of its travel, so it jumps towards that end for as long.
+    detach_on_show: bool = True
+    stretched_pulse_min_s: Annotated[float, Field(gt=0, le=0.1)] = 0.0027
+    stretched_pulse_max_s: Annotated[float, Field(gt=0, le=0.1)] = 0.030
+
+    @model_validator(mode="after")
+    def _stretch_range(self) -> AdelinoTwinConfig:
+        if self.stretched_pulse_min_s > self.stretched_pulse_max_s:
+            raise ValueError(
+                f"stretched_pulse_min_s {self.stretched_pulse_min_s} > stretched_pulse_max_s"
+                f" {self.stretched_pulse_max_s} (expected min ≤ max)"
+            )
+        return self
 
 
 class AdelinoBoardConfig(Model):

@@ -15,7 +15,12 @@ import pytest
 from avantsatie.clock import ManualClock, MonotonicClock
 from avantsatie.config import DEFAULT_CONFIG, AdelinoTwinConfig, Config, load_config
 from avantsatie.devices.servos import adelino_protocol as ap
-from avantsatie.devices.servos.adelino_board import EXPRESSION_COLOURS, AdelinoBoard, open_board_link
+from avantsatie.devices.servos.adelino_board import (
+    EXPRESSION_COLOURS,
+    FULL_TRAVEL_S,
+    AdelinoBoard,
+    open_board_link,
+)
 from avantsatie.devices.servos.adelino_calibration import calibrations
 from avantsatie.devices.servos.adelino_sim import SimAdelinoBoard
 from avantsatie.devices.servos.factory import open_servo_bus
@@ -216,6 +221,10 @@ async def test_the_face_shows_a_calm_light_per_expression_only_when_enabled() ->
     clock = ManualClock()
     board, sim = await started(clock, config_with(led_matrix=True))
     async with board:
+        board.show_expression("warm")  # just up: the servos may still be on their way to the board's pose
+        await run_for(clock, 0.1)
+        assert sim.led_shows == 0
+        await run_for(clock, FULL_TRAVEL_S)
         board.show_expression("warm")
         board.show_expression("warm")
         await run_for(clock, 0.1)

@@ -13,7 +13,7 @@ import pytest
 from avantsatie.clock import ManualClock
 from avantsatie.config import AdelinoTwinConfig
 from avantsatie.devices.servos import adelino_protocol as ap
-from avantsatie.devices.servos.adelino_board import AdelinoBoard, open_board_link
+from avantsatie.devices.servos.adelino_board import FULL_TRAVEL_S, AdelinoBoard, open_board_link
 from avantsatie.devices.servos.adelino_calibration import calibrations
 from avantsatie.devices.servos.adelino_sim import BYTE_S, FirmwareParser, SimAdelinoBoard
 from tests.devices.test_adelino_board import CONFIG, PERIOD_S, config_with, open_board, run_for, started
@@ -215,3 +215,53 @@ async def test_a_pulled_cable_mid_session_comes_back_within_it() -> None:
         assert sim.boots >= boots + 2  # powered up, then reset again by the driver's open
         assert sim.target_us == list(board.widths_for(goal))
         polls.cancel()
+
+
+async def test_the_shows_detach_stretches_a_pulse_that_was_high_and_that_servo_jumps() -> None:
+    """Shows at many instants of the servo library's 20 ms frame: the ones that land in a joint's pulse
+    stretch it (2.7–30 ms) and that joint jumps towards 2500 µs at its full speed, then slews back."""
+    for detach in (True, False):
+        clock = ManualClock()
+        twin = AdelinoTwinConfig(reset_on_open=False, detach_on_show=detach)
+        sim = SimAdelinoBoard(calibrations(CONFIG), clock, twin=twin)
+        sim.start()
+        try:
+            sim.receive(ap.joint_command([1500] * 5))
+            for _ in range(60):
+                await clock.advance(0.0137)  # against the 20 ms frame: every phase in turn
+                sim.receive(ap.joint_command([1500] * 5) + LED_FRAME)
+                sim.advance()
+            share = len(sim.stretches) / sim.led_shows
+            if not detach:
+                assert not sim.stretches and sim.led_shows == 60
+                continue
+            assert 0.2 < share < 0.6  # five 1.5 ms pulses in each 20 ms: 37 % of the instants
+            for stretch in sim.stretches:
+                assert 0.0027 <= stretch.pulse_s <= 0.030 and not stretch.mid_motion
+                speed = sim.speed_us_s[stretch.joint]
+                assert stretch.jump_us == pytest.approx(speed * stretch.pulse_s)  # towards 2500 µs
+            await clock.advance(0.2)
+            sim.advance()
+            assert sim.position_us == pytest.approx([1500.0] * 5)  # … and back
+        finally:
+            sim.close()
+
+
+async def test_the_driver_changes_the_face_only_while_the_arm_holds_still() -> None:
+    """The arm steps between two poses (each step takes the slowest servo ~0.1 s) while the face changes
+    every few ticks: no show lands while a servo moves, so no moving servo's pulse is stretched; the faces
+    due meanwhile are shown once it holds still."""
+    clock = ManualClock()
+    board, sim = await started(clock, config_with(led_matrix=True))
+    async with board:
+        await run_carried(clock, board, sim, FULL_TRAVEL_S)  # the servos reach the board's pose first
+        faces = itertools.cycle(["warm", "cold", "neutral"])
+        for tick in range(200):
+            await board.write_goals([0.5 * ((tick // 12) % 2)] * 5)
+            if tick % 2 == 0:
+                board.show_expression(next(faces))
+            await run_carried(clock, board, sim, PERIOD_S)
+        await run_carried(clock, board, sim, 0.1)
+        assert sim.led_shows == board.led_frames_sent >= 10  # faces still change, at the rests
+        assert sim.shows_mid_motion == 0 and not [s for s in sim.stretches if s.mid_motion]
+        assert board.faces_held_for_motion > 0 and sim.bytes_lost_to_leds == 0 and board.online

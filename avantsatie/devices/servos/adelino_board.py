@@ -35,7 +35,10 @@ What differs, because hobby servos differ:
   expression (`show_expression`), one frame per change of face. Off by default: while the firmware shows
   the LEDs its interrupts are off (~1 ms for 32 pixels) and its UART keeps only 3 bytes, so nothing is
   sent from the LED frame's write until it has crossed the wire and been shown (`led_quiet_s`); a joint
-  frame due meanwhile goes out when that window ends.
+  frame due meanwhile goes out when that window ends. And the firmware detaches the servos around each
+  show: one whose pulse is high then gets it stretched to 2.7–30 ms and jumps. So a change of face goes
+  out only while the arm holds still (`holds_still`: every servo, at the slowest one's speed, has reached
+  the widths last sent), never mid-motion; a face due while it moves waits for it to settle.
 """
 
 from __future__ import annotations
@@ -72,6 +75,10 @@ PARK_TOLERANCE_RAD = math.radians(0.3)
 READY_FRAMES = 3  # state frames in a row, each within silence_s of the last: the board is up
 WS2812_SHOW_S = ap.LED_MATRIX_PIXELS * 30e-6  # the firmware's show(): 30 µs per pixel, interrupts off
 LED_MARGIN_S = 0.002  # on top of the wire and the show: the servos' detach and re-attach, the USB's jitter
+# J1's HK15338, the slowest of the five servos (0.21 s/60°, 2000 µs per 180°; docs/adelino.md): a servo
+# told to go somewhere is there at the latest after its distance at this speed.
+SLOWEST_SERVO_US_S = 60.0 / 0.21 * 2000.0 / 180.0
+FULL_TRAVEL_S = (ap.PULSE_MAX_US - ap.PULSE_MIN_US) / SLOWEST_SERVO_US_S  # from anywhere to anywhere
 
 
 def wire_s(n_bytes: int, baud: int) -> float:
@@ -235,6 +242,7 @@ class AdelinoBoard(ServoDriverBase[BoardFaults]):
         self.frames_sent = 0
         self.led_frames_sent = 0
         self.deferred_frames = 0  # joint frames held back until an LED show was over
+        self.faces_held_for_motion = 0  # changes of face that waited for the arm to hold still
         self.last_state: StateFrame | None = None
         self._config = servos.adelino
         self._park_filter = park_filter or FilterConfig()
@@ -242,6 +250,11 @@ class AdelinoBoard(ServoDriverBase[BoardFaults]):
         self._link: _BoardLink | None = None
         self._sent: collections.deque[Widths] = collections.deque(maxlen=ECHO_HISTORY)
         self._widths: Widths | None = None  # the last widths sent
+        # Where the servos are at the latest, moving at the slowest one's speed towards the widths sent
+        # (`holds_still`), as of `_arriving_clock`; and before when nothing is known (a board just up).
+        self._arriving_us: list[float] = []
+        self._arriving_clock = -math.inf
+        self._unknown_until_clock = -math.inf
         self._last_send_wall = -math.inf
         self._last_send_clock = -math.inf
         # the last frame sent, shared with the keep-alive thread; re-entrant so that the thread decides
@@ -371,6 +384,9 @@ class AdelinoBoard(ServoDriverBase[BoardFaults]):
         self._expression = None  # a restarted board shows nothing: the next face is sent
         self.goal_rad = self.present_rad
         widths = tuple(min(ap.PULSE_MAX_US, max(ap.PULSE_MIN_US, w)) for w in self.last_state.widths_us)
+        with self._state_lock:  # the servos may still be on their way from wherever the board found them
+            self._arriving_us, self._arriving_clock = [float(w) for w in widths], self._clock.now()
+            self._unknown_until_clock = self._clock.now() + FULL_TRAVEL_S
         self._send_widths(widths)
         self._stop_keepalive = threading.Event()
         self._keepalive_thread = threading.Thread(
@@ -402,6 +418,7 @@ class AdelinoBoard(ServoDriverBase[BoardFaults]):
             self._deferred = None
             if not self._link.send(frame * copies):
                 return False
+            self._arrive_until_now()
             self._widths = widths
             if not self._sent or self._sent[-1] != widths:  # a robot at rest repeats one frame: the
                 self._sent.append(widths)  # history keeps distinct ones, so a late echo still matches
@@ -409,6 +426,29 @@ class AdelinoBoard(ServoDriverBase[BoardFaults]):
             self._last_send_clock = self._clock.now()
             self.frames_sent += copies
         return True
+
+    def _arrive_until_now(self) -> None:  # under the state lock
+        """Move the slowest-servo model on to now, towards the widths last sent."""
+        now = self._clock.now()
+        widths = self._widths
+        if widths is not None and len(self._arriving_us) == len(widths):
+            step = SLOWEST_SERVO_US_S * max(0.0, now - self._arriving_clock)
+            self._arriving_us = [
+                min(float(w), p + step) if w > p else max(float(w), p - step)
+                for p, w in zip(self._arriving_us, widths, strict=True)
+            ]
+        elif widths is not None:
+            self._arriving_us = [float(w) for w in widths]
+        self._arriving_clock = now
+
+    def holds_still(self) -> bool:
+        """Whether every servo has reached the widths last sent, at the slowest one's speed: no joint is
+        moving, so the firmware's detach around an LED show stretches no pulse of a moving servo."""
+        with self._state_lock:
+            if self._widths is None or self._clock.now() < self._unknown_until_clock:
+                return False
+            self._arrive_until_now()
+            return all(abs(p - w) <= 0.5 for p, w in zip(self._arriving_us, self._widths, strict=True))
 
     def _keepalive(self, stop: threading.Event) -> None:
         """The keep-alive thread: re-send the last frame after `keepalive_s` (clock time) without one.
@@ -457,7 +497,8 @@ class AdelinoBoard(ServoDriverBase[BoardFaults]):
 
     def show_expression(self, expression: str) -> None:
         """A calm colour for the expression on the face's LED matrix, if it is enabled: one frame per change
-        of face, and nothing else sent until the board has shown it."""
+        of face, only while the arm holds still (the show detaches the servos), and nothing else sent until
+        the board has shown it. A face not shown now is tried again at the next call."""
         if not self._config.led_matrix or not self.online or expression == self._expression:
             return
         colour = EXPRESSION_COLOURS.get(expression)
@@ -466,6 +507,9 @@ class AdelinoBoard(ServoDriverBase[BoardFaults]):
         frame = ap.led_command([colour] * ap.LED_MATRIX_PIXELS, brightness=self._config.led_brightness)
         quiet_s = led_quiet_s(len(frame), self.baud)
         with self._state_lock:
+            if not self.holds_still():
+                self.faces_held_for_motion += 1
+                return
             if self._quiet() or not self._link.send(frame):
                 return  # the next change of face (or this one, next turn) tries again
             self._expression = expression

@@ -17,6 +17,12 @@ each `show`. First contact, as measured on the author's firmware (`[servos.adeli
 - **LEDs off the interrupts.** While the matrix is shown (30 µs per pixel) the UART keeps only
   `uart_buffer_bytes` (3); the rest of what arrives meanwhile is lost, on the wire's timing (115200 baud:
   86.8 µs per byte, a chunk's bytes back to back after the ones before).
+- **Detached around the show** (`detach_on_show`). The servo library pulses the joints one after the other
+  in each 20 ms frame (from the sketch's start); a joint whose pulse is high when the show detaches it keeps
+  its pin high until it is re-attached and serviced: a pulse stretched to `stretched_pulse_min_s` ..
+  `stretched_pulse_max_s` (2.7–30 ms, measured). The servo reads it as past the end of its travel and
+  drives towards the 2500 µs end at full speed for as long — it jumps — then back (`stretches`). A show
+  while a servo is still slewing to its target is counted (`shows_mid_motion`).
 - **Reboot** (`reboot()`: a brown-out when the servo supply sags) and **the cable** (`unplug()`, `plug()`:
   the port's stable name vanishes and comes back; the USB-powered Uno boots again).
 
@@ -25,7 +31,7 @@ program's loop): a stall of the program's loop delays the driver, never the boar
 Clock (a sped-up world runs a sped-up board; a ManualClock freezes it). Its counters and state may be read,
 and its faults injected, from any thread. Other faults on demand: `silent` (no state frames), `deaf`
 (commands ignored), `wrong_echo` (the state frames report other widths). Not modelled: load, gravity, the
-servos' dead band, the pulses that detaching a servo mid-pulse stretches (docs/adelino.md).
+servos' dead band and inertia (a jump is at full speed from the first instant: no kinder than a servo).
 """
 
 from __future__ import annotations
@@ -35,6 +41,7 @@ import collections
 import contextlib
 import logging
 import math
+import random
 import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -54,6 +61,9 @@ WRONG_ECHO_OFFSET_US = 37
 CLOSE_TIMEOUT_S = 1.0  # wall seconds close() waits for the board's thread to stop
 BYTE_S = 10 / ap.BAUD  # 8N1: ten bit times per byte on the wire
 WS2812_PIXEL_S = 24 * 1.25e-6  # 24 bits of 1.25 µs per pixel, interrupts off
+SERVO_FRAME_S = 0.02  # the servo library's refresh: every joint pulsed once per 20 ms, one after the other
+STRETCH_SEED = 18  # the stretched pulses' lengths: one fixed sequence, run after run
+STRETCH_LOG_SIZE = 1000
 
 
 def servo_speed_us_s(seconds_per_60_deg: float) -> float:
@@ -74,6 +84,17 @@ class BoardGoalFrame:
     goal_rad: tuple[float, ...]
     torque_on: tuple[bool, ...]
     watchdog: bool = False  # True when the watchdog (or a reset) set these widths
+
+
+@dataclass(frozen=True, slots=True)
+class PulseStretch:
+    """A pulse the detach around an LED show stretched: which joint, how long, how far it jumped."""
+
+    t_s: float
+    joint: int  # 0..4 (J1..J5)
+    pulse_s: float
+    jump_us: float
+    mid_motion: bool  # some servo was still slewing to its target at the show
 
 
 class FirmwareParser:
@@ -154,6 +175,9 @@ class SimAdelinoBoard:
         self.pixels: list[ap.Rgb] = [(0, 0, 0)] * ap.LED_MATRIX_PIXELS
         self.brightness = 0
         self.led_shows = 0
+        self.shows_mid_motion = 0  # shows while a servo was still on its way to its target
+        self.stretches: collections.deque[PulseStretch] = collections.deque(maxlen=STRETCH_LOG_SIZE)
+        self._stretch_rng = random.Random(STRETCH_SEED)
         self.commands = 0
         self.watchdog_trips = 0
         self.state_frames = 0
@@ -171,6 +195,7 @@ class SimAdelinoBoard:
         self._last_command_s = clock.now()
         self._t_s = clock.now()
         self._boot_until = -math.inf  # clock time the sketch starts after a reset
+        self._servos_since_s = clock.now()  # when the servo library's 20 ms frames began (the sketch's start)
         self._wire_free_s = -math.inf  # when the last byte received came off the wire
         self._irq_off_until = -math.inf  # the LED show's end
         self._held_bytes = 0  # bytes the UART kept during the show
@@ -326,6 +351,7 @@ class SimAdelinoBoard:
         self._slew()
         self.boots += 1
         self._boot_until = now + self.twin.boot_s
+        self._servos_since_s = self._boot_until
         self._last_command_s = self._boot_until  # the sketch's watchdog counts from its start
         self.target_us = [ap.PULSE_NEUTRAL_US] * ap.JOINTS  # where setup() attaches every servo
         self.watchdog_disabled = False
@@ -375,7 +401,32 @@ class SimAdelinoBoard:
                         self.led_shows += 1
                         self._irq_off_until = t + WS2812_PIXEL_S * ap.LED_MATRIX_PIXELS
                         self._held_bytes = 0
+                        self._detach_for_show(t)
             self._wire_free_s = t
+
+    def _detach_for_show(self, t: float) -> None:  # under the lock
+        """The firmware detaches every servo for the show at `t`: a pulse high then is stretched, and its
+        servo jumps towards the long-pulse end for as long as the pin stays high (then slews back)."""
+        moving = any(abs(p - w) > 0.5 for p, w in zip(self.position_us, self.target_us, strict=True))
+        self.shows_mid_motion += moving
+        if not self.twin.detach_on_show:
+            return
+        in_frame_us = ((t - self._servos_since_s) % SERVO_FRAME_S) * 1e6
+        start_us = 0.0
+        for joint, width in enumerate(self.target_us):
+            if start_us <= in_frame_us < start_us + width:
+                twin = self.twin
+                pulse_s = self._stretch_rng.uniform(twin.stretched_pulse_min_s, twin.stretched_pulse_max_s)
+                was = self.position_us[joint]
+                self.position_us[joint] = min(float(ap.PULSE_MAX_US), was + self.speed_us_s[joint] * pulse_s)
+                jump_us = self.position_us[joint] - was
+                self.stretches.append(PulseStretch(t, joint, pulse_s, jump_us, moving))
+                logger.debug(
+                    "simulated board: J%d's pulse stretched to %.1f ms by the show's detach: jumped %.0f µs",
+                    joint + 1, pulse_s * 1000, jump_us,
+                )  # fmt: skip
+                return  # the joints are pulsed one at a time: only one is high
+            start_us += width
 
     def _command(self, frame: JointCommand) -> None:
         self.commands += 1
