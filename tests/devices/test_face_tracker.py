@@ -26,7 +26,7 @@ from avantsatie.devices.camera.tracker import (
     OneEuroFilter,
     run_face_tracking,
 )
-from avantsatie.messages import FaceTarget
+from avantsatie.messages import FaceTarget, HeadPose
 
 FPS = 30.0
 Point = tuple[float, float, float]
@@ -155,8 +155,10 @@ def test_short_losses_are_held_and_long_ones_reported_lost() -> None:
     assert lost == FaceTarget(seen.position_m, 1.1, visible=False)
     assert faces.tracked is None
     assert faces.update([], 2.0) == FaceTarget(seen.position_m, 2.0, visible=False)
-    back = faces.update([box_at((1.0, 1.6, 2.5))], 2.1)
-    assert back is not None and back.visible and back.position_m == pytest.approx((1.0, 1.6, 2.5), abs=1e-3)
+    behind = faces.update([box_at((0.5, 1.6, 2.9))], 2.05)  # someone well behind where the player was
+    assert behind == FaceTarget(seen.position_m, 2.05, visible=False)
+    back = faces.update([box_at((0.5, 1.6, 2.9)), box_at((1.0, 1.6, 2.1))], 2.1)  # walked along the piano
+    assert back is not None and back.visible and back.position_m == pytest.approx((1.0, 1.6, 2.1), abs=1e-3)
 
 
 def test_someone_else_far_away_does_not_take_over_until_the_face_is_lost() -> None:
@@ -260,6 +262,38 @@ def test_the_player_is_kept_among_spectators_nearest_first_then_continuity() -> 
     # … and the player's face, when it is back, is the one followed
     target = faces.update([box_at(spectator), box_at(player)], 90 / FPS)
     assert target is not None and target.visible and target.position_m == pytest.approx(player, abs=1e-3)
+
+
+def test_in_the_twins_room_with_two_spectators_the_player_stays_the_one_tracked() -> None:
+    """The simulated camera, two spectators walking behind the piano and the light changing; the player
+    looks at the robot, then down at the keys for longer than the face is held (no face to find), then up
+    again. Frame by frame (virtual time, fixed seeds) the tracker follows the player or holds or loses
+    them — never a spectator, whose faces the detector finds all along."""
+    fps = 15.0
+    room = load_config().camera.model_copy(
+        update={"fps": fps, "sim": CameraTwinConfig(spectators=2, light_swing=0.3)}
+    )
+    eyes = (0.3, 1.6, 1.6)
+    looking: list[HeadPose] = []
+    camera = SimCamera(room, lambda: looking[-1], seed=7)
+    tracking = FaceTracking(room)
+    on_spectator = on_player = 0
+    for i in range(int(4.4 * fps)):
+        t = i / fps
+        down = 1.0 <= t < 3.4
+        looking.append(HeadPose(eyes, 0.0, -1.0 if down else 0.0))
+        spectators = camera.spectators_at(t)
+        target = tracking.step(camera, t)
+        if target is None or not target.visible or tracking.tracker.seen_t != t:
+            continue  # held, lost, or nothing yet: no face taken this frame
+        to_player = float(np.linalg.norm(np.subtract(target.position_m, eyes)))
+        to_spectator = min(float(np.linalg.norm(np.subtract(target.position_m, s))) for s in spectators)
+        on_spectator += to_spectator < to_player
+        on_player += to_player < 0.3
+    spectator_faces = tracking.detector.detect(camera.render(HeadPose(eyes, 0.0, -1.0)))
+    assert spectator_faces, "the twin's spectators are in view and detectable"
+    assert on_spectator == 0
+    assert on_player >= 20  # the player, before and after looking down
 
 
 def test_a_face_followed_first_gives_way_to_one_markedly_nearer() -> None:

@@ -63,13 +63,47 @@ def test_a_player_standing_still_is_not_seen_moving() -> None:
     assert all(cue.update(camera.render(head), i / FPS) is None for i in range(6))
 
 
-def test_the_whole_frame_changing_is_the_light_not_a_walker() -> None:
-    camera = SimCamera(CONFIG, lambda: None, seed=5)
-    cue = MotionCue(CAMERA)
-    frames = [camera.render(walking_sideways(0.2 + 0.03 * i)) for i in range(4)]
-    frames[3] = cv2.convertScaleAbs(frames[3], alpha=0.7)  # the projector's light changed the room
-    results = [cue.update(frame, i / FPS) for i, frame in enumerate(frames)]
-    assert results[2] is not None and results[3] is None
+@pytest.mark.parametrize("gain", [0.7, 0.93, 1.08, 1.3])
+def test_a_change_of_light_is_no_walker_and_hides_none(gain: float) -> None:
+    """The projector's light steps (by much or a little) between two frames: a player standing still is not
+    seen moving, and a walking one is still seen, where they are."""
+    for walking in (False, True):
+        camera = SimCamera(CONFIG, lambda: None, seed=5)
+        cue = MotionCue(CAMERA)
+        xs = [0.2 + (0.03 * i if walking else 0.0) for i in range(6)]
+        frames = [camera.render(walking_sideways(x)) for x in xs]
+        for i in (3, 4, 5):
+            frames[i] = cv2.convertScaleAbs(frames[i], alpha=gain)  # the light changed at frame 3
+        results = [cue.update(frame, i / FPS) for i, frame in enumerate(frames)]
+        if not walking:
+            assert results == [None] * 6
+            continue
+        for i in (3, 4):  # compared across the step
+            moving = results[i]
+            assert moving is not None and len(moving.bearings) == 1
+            assert crossing_x(moving) == pytest.approx(xs[i] - 0.03, abs=0.06)
+
+
+def test_spectators_walking_behind_the_piano_are_not_the_player_moving() -> None:
+    """Two spectators walk behind the play area (their feet on the floor, in view, 4.8 m and more from the
+    lens); the player stands still. Their blobs are left out beyond player_max_distance_m (4.6 m), seen
+    without that bound; a player walking in front of them is still seen."""
+    room = CONFIG.model_copy(update={"sim": CONFIG.sim.model_copy(update={"spectators": 2})})
+    for bound_m, player_walks in ((math.inf, False), (CONFIG.player_max_distance_m, False),
+                                  (CONFIG.player_max_distance_m, True)):  # fmt: skip
+        camera = SimCamera(room, lambda: None, seed=5)
+        cue = MotionCue(CAMERA, bound_m)
+        results = []
+        for i in range(8):
+            x = -0.6 + (WALK_M_S * i / FPS if player_walks else 0.0)
+            results.append(cue.update(camera.render(walking_sideways(x)), i / FPS))
+        seen = [r for r in results if r is not None]
+        if math.isinf(bound_m):
+            assert len(seen) >= 5 and all(len(r.bearings) >= 1 for r in seen)  # the spectators move
+        elif not player_walks:
+            assert seen == []
+        else:
+            assert len(seen) >= 5 and all(len(r.bearings) == 1 for r in seen)  # the player alone
 
 
 def test_the_first_frames_have_nothing_to_compare_with() -> None:

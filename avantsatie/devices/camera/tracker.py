@@ -1,7 +1,9 @@
 """Face tracking: which face the robot follows, where it is in the robot frame, and the task that runs it.
 
 The pure core is `FaceTracker.update(faces, t)`: choose the largest face (the nearest: the player stands
-on the piano, spectators behind it; a face beyond `player_max_distance_m` is never taken), then stick to
+on the piano, spectators behind it; a face beyond `player_max_distance_m` is never taken, nor one markedly
+deeper in the view than the player followed lately, `FARTHER_SHARE`: someone behind them while the
+player looks down at the keys), then stick to
 the one nearest to where the followed face was — unless another face is markedly nearer the lens
 (`SWITCH_NEARER_M`): that is the player, and the followed one someone else taken while the player's face
 was unseen; turn its box into a 3D point (camera pose and field of
@@ -34,6 +36,13 @@ logger = logging.getLogger(__name__)
 
 GATE_M = 0.5  # a face this far from the followed one (plus how far a person can walk since) is someone else
 SWITCH_NEARER_M = 0.8  # a face this much nearer the lens than the followed one is the player's
+# A face this much deeper in the view (its distance along the lens's axis, which walking along the piano
+# hardly changes; as a share: the distance from a face's width is ~10 % off frame to frame, 15 % long on a
+# face pitched away) than the player is someone behind them, not the player looking up again. The
+# player's depth is the median of the faces followed in the last PLAYER_MEMORY_S: a false detection, or a
+# spectator taken for a while, moves it little. After that long unseen, a new player may stand anywhere.
+FARTHER_SHARE = 0.2
+PLAYER_MEMORY_S = 10.0
 NEARER_CHECK_FRAMES = 10  # while following, the whole frame is searched this often for a nearer face
 MAX_WALK_M_S = 2.5  # the fastest a player moves, for that gate
 # The distance comes from the median box width of the last few frames: the cascade now and then
@@ -116,6 +125,7 @@ class FaceTracker:
         self.tracked: Face | None = None  # the followed face's box when last seen; None when following no one
         self._measured: np.ndarray | None = None  # its unfiltered position when last seen
         self.seen_t = 0.0  # when the followed face was last seen
+        self._depths: deque[tuple[float, float]] = deque()  # (t, depth) of the faces followed lately
 
         self._estimate: Vec3 | None = None  # filtered position: what is published
 
@@ -142,9 +152,15 @@ class FaceTracker:
         position while seen, the last one held while unseen up to the timeout, then `visible` False.
         """
         points = [self.locate(face) for face in faces]
+        while self._depths and self._depths[0][0] < t - PLAYER_MEMORY_S:
+            self._depths.popleft()
+        player_depth = statistics.median(d for _, d in self._depths) if self._depths else None
         near = [
-            i for i, r in enumerate(self._ranges(points)) if r <= self.max_range_m
-        ]  # not behind the piano
+            i
+            for i, (r, p) in enumerate(zip(self._ranges(points), points, strict=True))
+            if r <= self.max_range_m  # not behind the piano
+            and (player_depth is None or self._depth(p) <= player_depth * (1.0 + FARTHER_SHARE))  # nor them
+        ]
         faces, points = [faces[i] for i in near], [points[i] for i in near]
         if self.tracked is not None and self._measured is not None and self._estimate is not None:
             gate_m = GATE_M + MAX_WALK_M_S * (t - self.seen_t)
@@ -179,11 +195,16 @@ class FaceTracker:
         origin = np.asarray(self.camera.position_m)
         return [float(np.linalg.norm(p - origin)) for p in points]
 
+    def _depth(self, point: np.ndarray) -> float:
+        """How far in front of the lens, along its axis."""
+        return float(np.dot(point - np.asarray(self.camera.position_m), self.camera.rotation[2]))
+
     def _follow(self, face: Face, point: np.ndarray, t: float) -> FaceTarget:
         self.tracked, self._measured, self.seen_t = face, point, t
         self._widths.append(face.w)
         u, v = face.eyes_px
         steady = self.camera.locate(u, v, statistics.median(self._widths), self.face_width_m)
+        self._depths.append((t, self._depth(np.asarray(steady))))
         x, y, z = self._filter(t, steady)
         self._estimate = (float(x), float(y), float(z))
         return FaceTarget(self._estimate, t, visible=True)
@@ -232,7 +253,7 @@ class FaceTracking:
         self.camera = CameraModel.from_config(config)
         self.detector = FaceDetector(config.detect_scale)
         self.tracker = FaceTracker.from_config(config, self.camera)
-        self.motion = MotionCue(self.camera)
+        self.motion = MotionCue(self.camera, config.player_max_distance_m)
         self.moving: BodyMotion | None = None  # the bodies that moved in the last frame
         self.frames = 0
         self.full_searches = 0  # whole-frame searches because the followed face was not where it was
@@ -281,7 +302,7 @@ class FaceTracking:
             self.config.model_copy(update={"width": width, "height": height})
         )
         self.tracker.camera = self.camera
-        self.motion = MotionCue(self.camera)
+        self.motion = MotionCue(self.camera, self.config.player_max_distance_m)
 
 
 async def run_face_tracking(
