@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import asyncio
+import logging
 import math
 import threading
 from collections.abc import Callable
 from functools import cache
 
+import cv2
 import numpy as np
 import pytest
 
@@ -16,7 +18,7 @@ from avantsatie.config import CameraConfig, CameraTwinConfig, load_config
 from avantsatie.devices.camera.faces import EYE_LINE_FRACTION, Face
 from avantsatie.devices.camera.mode import CameraMode
 from avantsatie.devices.camera.model import CameraModel
-from avantsatie.devices.camera.sim import SimCamera
+from avantsatie.devices.camera.sim import SimCamera, TwinDevice
 from avantsatie.devices.camera.tracker import (
     CameraState,
     FaceTracker,
@@ -24,7 +26,7 @@ from avantsatie.devices.camera.tracker import (
     OneEuroFilter,
     run_face_tracking,
 )
-from avantsatie.messages import FaceTarget
+from avantsatie.messages import FaceTarget, HeadPose
 
 FPS = 30.0
 Point = tuple[float, float, float]
@@ -153,8 +155,10 @@ def test_short_losses_are_held_and_long_ones_reported_lost() -> None:
     assert lost == FaceTarget(seen.position_m, 1.1, visible=False)
     assert faces.tracked is None
     assert faces.update([], 2.0) == FaceTarget(seen.position_m, 2.0, visible=False)
-    back = faces.update([box_at((1.0, 1.6, 2.5))], 2.1)
-    assert back is not None and back.visible and back.position_m == pytest.approx((1.0, 1.6, 2.5), abs=1e-3)
+    behind = faces.update([box_at((0.5, 1.6, 2.9))], 2.05)  # someone well behind where the player was
+    assert behind == FaceTarget(seen.position_m, 2.05, visible=False)
+    back = faces.update([box_at((0.5, 1.6, 2.9)), box_at((1.0, 1.6, 2.1))], 2.1)  # walked along the piano
+    assert back is not None and back.visible and back.position_m == pytest.approx((1.0, 1.6, 2.1), abs=1e-3)
 
 
 def test_someone_else_far_away_does_not_take_over_until_the_face_is_lost() -> None:
@@ -260,6 +264,38 @@ def test_the_player_is_kept_among_spectators_nearest_first_then_continuity() -> 
     assert target is not None and target.visible and target.position_m == pytest.approx(player, abs=1e-3)
 
 
+def test_in_the_twins_room_with_two_spectators_the_player_stays_the_one_tracked() -> None:
+    """The simulated camera, two spectators walking behind the piano and the light changing; the player
+    looks at the robot, then down at the keys for longer than the face is held (no face to find), then up
+    again. Frame by frame (virtual time, fixed seeds) the tracker follows the player or holds or loses
+    them — never a spectator, whose faces the detector finds all along."""
+    fps = 15.0
+    room = load_config().camera.model_copy(
+        update={"fps": fps, "sim": CameraTwinConfig(spectators=2, light_swing=0.3)}
+    )
+    eyes = (0.3, 1.6, 1.6)
+    looking: list[HeadPose] = []
+    camera = SimCamera(room, lambda: looking[-1], seed=7)
+    tracking = FaceTracking(room)
+    on_spectator = on_player = 0
+    for i in range(int(4.4 * fps)):
+        t = i / fps
+        down = 1.0 <= t < 3.4
+        looking.append(HeadPose(eyes, 0.0, -1.0 if down else 0.0))
+        spectators = camera.spectators_at(t)
+        target = tracking.step(camera, t)
+        if target is None or not target.visible or tracking.tracker.seen_t != t:
+            continue  # held, lost, or nothing yet: no face taken this frame
+        to_player = float(np.linalg.norm(np.subtract(target.position_m, eyes)))
+        to_spectator = min(float(np.linalg.norm(np.subtract(target.position_m, s))) for s in spectators)
+        on_spectator += to_spectator < to_player
+        on_player += to_player < 0.3
+    spectator_faces = tracking.detector.detect(camera.render(HeadPose(eyes, 0.0, -1.0)))
+    assert spectator_faces, "the twin's spectators are in view and detectable"
+    assert on_spectator == 0
+    assert on_player >= 20  # the player, before and after looking down
+
+
 def test_a_face_followed_first_gives_way_to_one_markedly_nearer() -> None:
     faces = tracker()  # someone at the back of the room, with no limit to the play area
     spectator, player = (-1.0, 1.6, 3.6), (0.2, 1.6, 1.6)
@@ -300,6 +336,36 @@ def test_a_camera_that_gives_4_3_where_16_9_was_asked_is_modelled_as_it_is_not_s
     last = targets[-1]
     assert last is not None and last.visible
     assert float(np.linalg.norm(np.subtract(last.position_m, head))) < 0.1
+
+
+def test_the_twin_is_asked_and_read_back_by_the_real_drivers_negotiation(
+    caplog: pytest.LogCaptureFixture, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The twin's mode is what the webcam's own code (`negotiate`) asks of its device and reads back: MJPG
+    first, the size, the rate, the exposure; its warnings are the webcam's, word for word."""
+    asked: list[tuple[int, float]] = []
+    original = TwinDevice.set
+
+    def recording_set(self: TwinDevice, prop: int, value: float, /) -> bool:
+        asked.append((prop, value))
+        return original(self, prop, value)
+
+    monkeypatch.setattr(TwinDevice, "set", recording_set)
+    twin = CameraTwinConfig(width=640, height=480, fps=10.0, fourcc="YUYV")
+    config = LEVEL.model_copy(update={"sim": twin, "auto_exposure": False, "exposure": 120.0})
+    with caplog.at_level(logging.INFO):
+        camera = SimCamera(config, lambda: None)
+    assert asked[0] == (cv2.CAP_PROP_FOURCC, cv2.VideoWriter.fourcc(*"MJPG"))
+    assert (cv2.CAP_PROP_FRAME_WIDTH, 1280) in asked and (cv2.CAP_PROP_EXPOSURE, 120.0) in asked
+    assert camera.mode == CameraMode(640, 480, 10.0, "YUYV")
+    frame = camera.render(None)
+    assert frame.shape == (480, 640, 3)
+    assert "gives 640×480 YUYV at 10 fps" in caplog.text and "not the 1280×720 asked" in caplog.text
+    assert "gives 10 fps (expected at least 20" in caplog.text and "sends YUYV, not the MJPG" in caplog.text
+    caplog.clear()
+    with caplog.at_level(logging.INFO):
+        as_asked = SimCamera(LEVEL, lambda: None)
+    assert as_asked.mode == CameraMode(1280, 720, 30.0, "MJPG") and "WARNING" not in caplog.text
 
 
 def test_the_twin_loses_frames_and_the_camera_state_says_when_none_come() -> None:
