@@ -139,8 +139,9 @@ class App:
             on_online=self._robot_online,
             on_camera=self._camera_status,
             seed=options.seed or 0,
-            frame_tap=self.camera.wrap if console_sock is not None else None,
         )
+        if console_sock is not None:
+            self.rig.frames.subscribe(self.camera)  # the console's camera view
         self.robot = RobotSwitch(self.rig, self.status)
         self.day = Day(
             config,

@@ -19,12 +19,10 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from avantsatie.clock import Clock
 from avantsatie.config import Condition, Config
 from avantsatie.devices.camera.factory import open_camera_source
-from avantsatie.devices.camera.model import FrameSource
+from avantsatie.devices.camera.feed import CameraFeed, FrameFanout
 from avantsatie.devices.camera.tracker import run_face_tracking
 from avantsatie.devices.servos.adelino_board import AdelinoBoard
 from avantsatie.devices.servos.factory import ServoDriver, open_servo_bus
@@ -55,7 +53,6 @@ class RobotRig:
         on_online: Callable[[str], None] | None = None,
         on_camera: Callable[[bool, str], None] | None = None,
         seed: int = 0,
-        frame_tap: Callable[[FrameSource], FrameSource] | None = None,
     ) -> None:
         self.config = config
         self.condition = condition
@@ -67,14 +64,13 @@ class RobotRig:
         self.on_online = on_online  # the device came back within the session (both servo drivers)
         self.on_camera = on_camera  # the webcam delivers frames, or stopped (connected, detail)
         self.seed = seed
-        self.frame_tap = frame_tap  # who else sees the tracker's frames (the console's camera view)
+        self.frames = FrameFanout()  # who sees the camera's frames: the console's view, the recorder
         self.face: Latest[FaceTarget | None] = Latest(None)  # the face tracker's latest, as it came
         self.player = PlayerEstimate.from_config(config)  # … fused with the piano: what the gaze follows
         self.bus: ServoDriver | None = None
         self.controller: Controller | None = None
         self.parked = False
         self.goals = GoalLog(clock.now, len(config.robot.joints))  # servo_goals.csv: the app sets its clock
-        self.on_frame: Callable[[np.ndarray, float], None] | None = None  # each camera frame (the recorder)
         self._executor = ThreadPoolExecutor(1, "posture-solve")
         self._shutdown_done = False
 
@@ -127,25 +123,19 @@ class RobotRig:
             await self.bus.take_offline(reason)
 
     def tasks(self) -> list[tuple[Coroutine[Any, Any, None], str]]:
-        """The long-lived coroutines: controller, servo status polls, face tracking."""
+        """The long-lived coroutines: controller, servo status polls, the camera's capture, face tracking."""
         assert self.bus is not None and self.controller is not None, "start() first"
         source = open_camera_source(
             self.config.camera, head_pose=self.head_pose, speed=self.clock.speed, seed=self.seed
         )
-        if self.frame_tap is not None:
-            source = self.frame_tap(source)
+        feed = CameraFeed(source, self.clock, self.config.camera.fps, self.frames)
         tasks = [
             (self.controller.run(), "controller"),
             (self.bus.run_status_polls(), "servo-status"),
+            (feed.run(), "camera-capture"),
             (
                 run_face_tracking(
-                    self.config.camera,
-                    source,
-                    self.clock,
-                    self.face_seen,
-                    self.player.motion,
-                    on_status=self.on_camera,
-                    on_frame=self._frame,
+                    self.config.camera, feed, self.clock, self.face_seen, self.player.motion, self.on_camera
                 ),
                 "face-tracking",
             ),
@@ -237,11 +227,6 @@ class RobotRig:
         """Torque off at once, synchronously and bounded (a forced exit has no time to park); the servo ids
         that did not confirm it."""
         return self.bus.torque_off_now() if self.bus is not None else ()
-
-    def _frame(self, frame: np.ndarray, t: float) -> None:
-        """A camera frame the face tracker grabbed (worker thread), handed on to whoever records it."""
-        if self.on_frame is not None:
-            self.on_frame(frame, t)
 
     def _log_torque_off(self) -> None:
         assert self.bus is not None

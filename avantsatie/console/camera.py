@@ -1,9 +1,9 @@
-"""The camera's view for the console: the tracker's frames, held only while someone watches, as a
+"""The camera's view for the console: the camera's frames, held only while someone watches, as a
 small JPEG with the tracked face boxed, at most `MAX_FPS` pictures a second whatever the clients ask.
 
-`CameraTap` wraps the face tracker's frame source (it runs in the tracker's worker thread): it keeps a
-reference to the newest frame (never a copy) only while a console client has asked for a picture in the
-last `WATCH_S`, and notes whether frames come (the camera's state for /api/status).
+`CameraTap` subscribes to the rig's frame fan-out (`rig.frames`; it is called in the grabbing thread):
+it keeps a reference to the newest frame (never a copy) only while a console client has asked for a
+picture in the last `WATCH_S`, and notes whether frames come (the camera's state for /api/status).
 """
 
 from __future__ import annotations
@@ -18,7 +18,8 @@ import numpy as np
 
 from avantsatie.config import CameraConfig
 from avantsatie.devices.camera.faces import EYE_LINE_FRACTION
-from avantsatie.devices.camera.model import CameraModel, FrameSource
+from avantsatie.devices.camera.feed import CameraFrame
+from avantsatie.devices.camera.model import CameraModel
 from avantsatie.messages import FaceTarget
 
 MAX_FPS = 2.0
@@ -28,7 +29,7 @@ JPEG_QUALITY = 70
 
 
 class CameraTap:
-    """The frame source the face tracker reads, seen by the console; the state of the camera."""
+    """The camera's frames as the console sees them (a `FrameSubscriber`); the state of the camera."""
 
     def __init__(self) -> None:
         self.frames = 0
@@ -37,10 +38,6 @@ class CameraTap:
         self.getting_frames: bool | None = None  # None: no grab yet
         self._frame: np.ndarray | None = None
         self._watch_until = -math.inf
-
-    def wrap(self, source: FrameSource) -> FrameSource:
-        """`source`, seen through this tap (the rig opens the source, the tracker owns it)."""
-        return _Tapped(source, self)
 
     def watch(self) -> None:
         """A client asked for a picture: keep frames for the next WATCH_S."""
@@ -54,8 +51,8 @@ class CameraTap:
         """The newest frame while watched (None otherwise, or before the first)."""
         return self._frame if self.watched else None
 
-    def grabbed(self, frame: np.ndarray | None) -> None:
-        """From the tracker's worker thread, per grab (assignments only: atomic for the reader)."""
+    def __call__(self, frame: CameraFrame | None) -> None:
+        """Each delivery, in the grabbing thread (assignments only: atomic for the reader)."""
         if frame is None:
             self.no_frames += 1
             if self.getting_frames is not False:
@@ -65,21 +62,7 @@ class CameraTap:
             return
         self.frames += 1
         self.getting_frames = True
-        self._frame = frame if self.watched else None
-
-
-class _Tapped:
-    def __init__(self, source: FrameSource, tap: CameraTap) -> None:
-        self._source = source
-        self._tap = tap
-
-    def grab(self) -> np.ndarray | None:
-        frame = self._source.grab()
-        self._tap.grabbed(frame)
-        return frame
-
-    def close(self) -> None:
-        self._source.close()
+        self._frame = frame.bgr if self.watched else None
 
 
 class Snapshots:

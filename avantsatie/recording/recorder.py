@@ -118,6 +118,11 @@ class SessionRecorder:
         except queue.Full:
             self.dropped += item[0] == "v"
 
+    @property
+    def waiting(self) -> int:
+        """Frames and sound blocks queued for the writer thread."""
+        return self._queue.qsize()
+
     def close(self) -> RecordingSummary:
         """Write what is queued, finish the file, end the thread; what was recorded."""
         if not self._done:

@@ -2,22 +2,20 @@
 `servo_goals.csv` always; the video (with sound when a microphone is configured) only when
 `[recording] video` is on, the run did not say `--no-video`, and the participant consented.
 
-The camera frames come from the face tracker (the rig's frame tap: the camera is opened once); their
-times, taken on the process clock, are put on the session's clock as they arrive, so that the video's
-time is the time of events.jsonl.
+The camera's frames come from the rig's fan-out (the camera is opened once): every frame the camera
+gives, not only those the face tracker has time for; their times, taken on the process clock, are put
+on the session's clock as they arrive, so that the video's time is the time of events.jsonl.
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
-import numpy as np
-
 from avantsatie.config import Config
+from avantsatie.devices.camera.feed import CameraFrame, FrameFanout, FrameSubscriber
 from avantsatie.devices.servos.goal_log import SERVO_GOALS_FILE, GoalLog
 from avantsatie.game.session_clock import SessionClock
 
@@ -33,7 +31,7 @@ class Rig(Protocol):
     """What a recording needs of the robot rig (`rig.RobotRig`)."""
 
     goals: GoalLog
-    on_frame: Callable[[np.ndarray, float], None] | None
+    frames: FrameFanout
 
     def write_goals(self, path: Path) -> int: ...
 
@@ -67,6 +65,7 @@ class SessionRecording:
         self.decision = decision
         self.recorder: SessionRecorder | None = None
         self.microphone: AudioInput | None = None
+        self._subscriber: FrameSubscriber | None = None
 
     @classmethod
     def start(
@@ -92,7 +91,13 @@ class SessionRecording:
             expected_size=(config.camera.width, config.camera.height),
         )
         self.recorder = recorder
-        rig.on_frame = lambda frame, t: recorder.frame(frame, self.session_time(t))
+
+        def record(frame: CameraFrame | None) -> None:
+            if frame is not None:
+                recorder.frame(frame.bgr, self.session_time(frame.t_s))
+
+        self._subscriber = record
+        rig.frames.subscribe(record, every_frame=True)
         if spec is not None:
             self.microphone = AudioInput(
                 spec, self.clock.base, lambda samples, t: recorder.sound(samples, self.session_time(t))
@@ -105,8 +110,8 @@ class SessionRecording:
     def close(self, log: SessionLog, now: float) -> None:
         """Finish the video (if any), write servo_goals.csv and the `recording` event (at session time
         `now`)."""
-        if self.rig is not None:
-            self.rig.on_frame = None
+        if self.rig is not None and self._subscriber is not None:
+            self.rig.frames.unsubscribe(self._subscriber)
         if self.microphone is not None:
             self.microphone.close()
         if self.recorder is not None:

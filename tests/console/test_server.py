@@ -19,6 +19,7 @@ from avantsatie.console import camera as console_camera
 from avantsatie.console.camera import CameraTap, Snapshots
 from avantsatie.console.server import Console, build_app, console_url
 from avantsatie.console.status import FaultBook, Sources, StatusReport
+from avantsatie.devices.camera.feed import CameraFrame
 from avantsatie.devices.camera.model import CameraModel
 from avantsatie.game.session import read_events
 from avantsatie.messages import DeviceStatus, FaceTarget
@@ -138,7 +139,7 @@ async def test_the_status_between_and_in_a_session(served: Served) -> None:
     await playing(served)
     served.device[0] = DeviceStatus(piano_connected=False, detail="unplugged")
     served.faults.record("piano", "unplugged")
-    served.tap.grabbed(None)
+    served.tap(None)
     status = await served.status()
     session = status["session"]
     assert {k: session[k] for k in ("participant", "condition", "screen", "level", "paused")} == {
@@ -283,10 +284,10 @@ async def test_the_camera_picture_only_while_watched_at_most_twice_a_second(
     monkeypatch.setattr(console_camera, "time", fake)
     config = served.under.config.camera
     frame = np.full((config.height, config.width, 3), 90, np.uint8)
-    served.tap.grabbed(frame)
+    served.tap(CameraFrame(frame, 0.0))
     assert served.tap.latest() is None  # nobody watching: no frame held
     assert (await served.client.get(served.url("/api/camera.jpg"))).status == 204
-    served.tap.grabbed(frame)  # watched now
+    served.tap(CameraFrame(frame, 0.0))  # watched now
     first = await served.client.get(served.url("/api/camera.jpg"))
     assert first.status == 200 and first.content_type == "image/jpeg"
     picture = cv2.imdecode(np.frombuffer(await first.read(), np.uint8), cv2.IMREAD_COLOR)
@@ -298,7 +299,7 @@ async def test_the_camera_picture_only_while_watched_at_most_twice_a_second(
     await served.client.get(served.url("/api/camera.jpg"))
     assert served.console.snapshots.encoded == 2
     fake.now += console_camera.WATCH_S + 1
-    served.tap.grabbed(frame)
+    served.tap(CameraFrame(frame, 0.0))
     assert served.tap.latest() is None  # the client went away: frames are let go
 
 

@@ -1,0 +1,125 @@
+"""The camera's frames, grabbed once and handed to everyone who looks: the face tracker, the console's
+camera view and the session recorder (the camera is opened once, by the rig).
+
+`FrameFanout` is the one list of who sees the frames (subscribers added and removed by the rig's users).
+`CameraFeed` is the frame source the face tracker reads. While no subscriber wants every frame, the
+tracker's own grab is the camera's delivery (one frame per tracker step, as the tracker alone needs).
+While one does (the recorder), `run()` captures at the camera's rate — each frame to the subscribers
+at once, the newest kept — and the tracker takes the newest it has not taken when it is free: a slow
+tracker skips frames, the recording does not.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from avantsatie.clock import Clock, ticks
+from avantsatie.devices.camera.model import FrameSource
+
+
+@dataclass(frozen=True, slots=True)
+class CameraFrame:
+    """One frame as the camera delivered it: BGR pixels (shared, never written to) and when it was
+    grabbed, on the rig's clock."""
+
+    bgr: np.ndarray
+    t_s: float
+
+
+FrameSubscriber = Callable[[CameraFrame | None], None]
+"""Sees each delivery (None: a grab that gave no frame, the camera lost or reconnecting), in the grabbing
+thread: it must only hand the frame on (a queue, a reference), never work on it there."""
+
+
+class FrameFanout:
+    """Who sees the camera's frames. Subscribe and unsubscribe from the event loop; `deliver` from any
+    thread (it reads a snapshot of the subscribers)."""
+
+    def __init__(self) -> None:
+        self._subscribers: tuple[tuple[FrameSubscriber, bool], ...] = ()
+
+    def subscribe(self, subscriber: FrameSubscriber, *, every_frame: bool = False) -> None:
+        """`every_frame`: it needs each frame the camera gives (a recording), not only the tracker's."""
+        self.unsubscribe(subscriber)
+        self._subscribers = (*self._subscribers, (subscriber, every_frame))
+
+    def unsubscribe(self, subscriber: FrameSubscriber) -> None:
+        self._subscribers = tuple(s for s in self._subscribers if s[0] != subscriber)
+
+    @property
+    def every_frame(self) -> bool:
+        """Whether someone needs every frame the camera gives."""
+        return any(every for _, every in self._subscribers)
+
+    def deliver(self, frame: CameraFrame | None) -> None:
+        for subscriber, _ in self._subscribers:
+            subscriber(frame)
+
+
+class CameraFeed:
+    """The face tracker's frame source over the camera's, with every grab delivered to `fanout`.
+
+    Owns `source` (closes it). Grabs of the source are serialised: the tracker's worker thread and the
+    capture's never grab at once.
+    """
+
+    def __init__(self, source: FrameSource, clock: Clock, fps: float, fanout: FrameFanout) -> None:
+        if not fps > 0:
+            raise ValueError(f"camera fps must be > 0, got {fps}")
+        self.source = source
+        self.clock = clock
+        self.fps = fps
+        self.fanout = fanout
+        self.captured = 0  # frames the capture delivered (while someone wanted every frame)
+        self._grab_lock = threading.Lock()
+        self._newest = threading.Condition()
+        self._frame: np.ndarray | None = None
+        self._fresh = False  # the newest captured frame is not yet taken by the tracker
+
+    def grab(self) -> np.ndarray | None:
+        """The tracker's frame (from its worker thread): grabbed now while no one wants every frame; else
+        the newest captured and not yet taken, waiting up to two frame periods for one."""
+        if not self.fanout.every_frame:
+            return self._grab()
+        wait_s = 2.0 / (self.fps * self.clock.speed)
+        with self._newest:
+            if not self._fresh:
+                self._newest.wait_for(lambda: self._fresh, timeout=wait_s)
+            if not self._fresh:
+                return None
+            self._fresh = False
+            return self._frame
+
+    def capture(self) -> None:
+        """One frame at the camera's rate (a worker thread): to the subscribers, and kept for the tracker."""
+        frame = self._grab()
+        if frame is None:
+            return
+        self.captured += 1
+        with self._newest:
+            self._frame, self._fresh = frame, True
+            self._newest.notify_all()
+
+    async def run(self) -> None:
+        """Capture one frame per camera period while a subscriber wants every frame (a late capture skips
+        its period, never queues it); idle ticks otherwise. Until cancelled."""
+        async for _tick in ticks(self.clock, 1.0 / self.fps):
+            if self.fanout.every_frame:
+                await asyncio.to_thread(self.capture)
+            elif self._fresh:
+                with self._newest:  # capturing ended: a frame of then is no frame for the tracker later
+                    self._frame, self._fresh = None, False
+
+    def close(self) -> None:
+        self.source.close()
+
+    def _grab(self) -> np.ndarray | None:
+        with self._grab_lock:  # delivered in the order grabbed
+            frame = self.source.grab()
+            self.fanout.deliver(CameraFrame(frame, self.clock.now()) if frame is not None else None)
+        return frame
