@@ -194,9 +194,7 @@ def main() -> None:
 def status_us(repeats: int = 2000) -> float:
     """The loop-side time to build and serialise /api/status, on a day in a session (no devices: the
     day and the operator of tests/day_doubles.py, a servo driver's absence read as `missing`)."""
-    from avantsatie.console.camera import CameraTap
-    from avantsatie.console.status import FaultBook, Sources, StatusReport
-    from avantsatie.messages import DeviceStatus
+    from avantsatie.console.status import StatusReport
 
     sys.path.insert(0, str(REPO))
     from tests.day_doubles import DayUnderTest, RobotDouble
@@ -204,20 +202,7 @@ def status_us(repeats: int = 2000) -> float:
     with tempfile.TemporaryDirectory() as tmp:
         under = DayUnderTest(Path(tmp), RobotDouble(), sessions=1)
         session = under.day.open_session(0)
-        report = StatusReport(
-            Sources(
-                config=under.config,
-                day=under.day,
-                operator=under.operator,
-                device_status=DeviceStatus,
-                screen=under.screen.get,
-                bus=lambda: None,
-                controller=lambda: None,
-                camera=CameraTap(),
-                faults=FaultBook(),
-                sessions_folder=Path(tmp),
-            )
-        )
+        report = StatusReport(under.console_sources(Path(tmp)))
         start = time.perf_counter()
         for _ in range(repeats):
             json.dumps(report.now())

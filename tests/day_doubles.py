@@ -1,12 +1,13 @@
 """The day and the operator without the devices: a robot double that counts what it is asked, and a Day
-with its Operator on a ManualClock (tests/test_app.py, tests/console/)."""
+with its Operator on a ManualClock, and what the console reads of it (tests/test_app.py, tests/console/,
+benchmarks/console_bench.py)."""
 
 from __future__ import annotations
 
 import asyncio
-from collections.abc import Coroutine
+from collections.abc import Callable, Coroutine
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from avantsatie.cli import load_all
 from avantsatie.clock import ManualClock
@@ -14,9 +15,13 @@ from avantsatie.config import Condition, Config
 from avantsatie.day import Day, RunOptions
 from avantsatie.game.session import read_events
 from avantsatie.latest import Latest
-from avantsatie.messages import RobotIntent, ScreenKind, ScreenState
+from avantsatie.messages import DeviceStatus, RobotIntent, ScreenKind, ScreenState
 from avantsatie.operator import Operator
 from avantsatie.study.plan import StudyPlan
+
+if TYPE_CHECKING:
+    from avantsatie.console.camera import CameraTap
+    from avantsatie.console.status import FaultBook, Sources
 
 
 class RobotDouble:
@@ -94,6 +99,32 @@ class DayUnderTest:
         task = asyncio.create_task(coro, name=name)
         self.tasks.append(task)
         return task
+
+    def console_sources(
+        self,
+        sessions_folder: Path,
+        *,
+        config: Config | None = None,
+        device_status: Callable[[], DeviceStatus] = DeviceStatus,
+        camera: CameraTap | None = None,
+        faults: FaultBook | None = None,
+    ) -> Sources:
+        """What the console reads of this day: no servo driver, no controller (read as `missing`)."""
+        from avantsatie.console.camera import CameraTap
+        from avantsatie.console.status import FaultBook, Sources
+
+        return Sources(
+            config=config or self.config,
+            day=self.day,
+            operator=self.operator,
+            device_status=device_status,
+            screen=self.screen.get,
+            bus=lambda: None,
+            controller=lambda: None,
+            camera=CameraTap() if camera is None else camera,
+            faults=FaultBook() if faults is None else faults,
+            sessions_folder=sessions_folder,
+        )
 
     def events(self, index: int) -> list[dict[str, Any]]:
         current = self.day.current

@@ -18,7 +18,7 @@ from avantsatie.config import Condition
 from avantsatie.console import camera as console_camera
 from avantsatie.console.camera import CameraTap, Snapshots
 from avantsatie.console.server import Console, build_app, console_url
-from avantsatie.console.status import FaultBook, Sources, StatusReport
+from avantsatie.console.status import FaultBook, StatusReport
 from avantsatie.devices.camera.feed import CameraFrame
 from avantsatie.devices.camera.model import CameraModel
 from avantsatie.game.session import read_events
@@ -68,17 +68,8 @@ async def serve(tmp_path: Path, disk_warn_gb: float = 0.0) -> AsyncIterator[Serv
     tap, faults = CameraTap(), FaultBook()
     device = [DeviceStatus()]
     face: list[FaceTarget | None] = [None]
-    sources = Sources(
-        config=config,
-        day=under.day,
-        operator=under.operator,
-        device_status=lambda: device[0],
-        screen=under.screen.get,
-        bus=lambda: None,
-        controller=lambda: None,
-        camera=tap,
-        faults=faults,
-        sessions_folder=tmp_path,
+    sources = under.console_sources(
+        tmp_path, config=config, device_status=lambda: device[0], camera=tap, faults=faults
     )
     console = Console(StatusReport(sources), Snapshots(tap, config.camera), lambda: face[0], under.operator)
     client: TestClient[Any, Any] = TestClient(TestServer(build_app(console)))
@@ -252,19 +243,7 @@ async def test_the_status_counts_the_study_plan(tmp_path: Path) -> None:
     plan = StudyPlan.create(tmp_path / "study", 3, list(Condition), seed=1)
     under = DayUnderTest(tmp_path / "sessions", RobotDouble(), sessions=0, plan=plan)
     under.day.open_session(0)  # takes the first row
-    sources = Sources(
-        config=under.config,
-        day=under.day,
-        operator=under.operator,
-        device_status=DeviceStatus,
-        screen=under.screen.get,
-        bus=lambda: None,
-        controller=lambda: None,
-        camera=CameraTap(),
-        faults=FaultBook(),
-        sessions_folder=tmp_path,
-    )
-    study = (await StatusReport(sources).status())["study"]
+    study = (await StatusReport(under.console_sources(tmp_path)).status())["study"]
     plan.close()
     assert {k: study[k] for k in ("done", "running", "left")} == {"done": 0, "running": 1, "left": 2}
 
