@@ -5,17 +5,15 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
-import os
 import re
-import shutil
 import sys
-import tempfile
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from avantsatie.errors import EXIT_CONFIG
+from avantsatie.files import folder_replaced
 from avantsatie.report.inputs import InputError, ItemLike, load_study
 from avantsatie.report.measures import ScaleLike, measure_table
 
@@ -213,33 +211,11 @@ def out_problem(out: Path, force: bool) -> str | None:
 
 
 def write_outputs(out: Path, files: Mapping[str, str | bytes]) -> None:
-    """The report written whole into a fresh folder beside OUT, then swapped in for OUT (the earlier
-    report, if any, removed after): a reader never sees a half-written table, and no file of an earlier
-    run is left beside the new ones."""
-    out = out.absolute()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fresh = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.new."))
-    try:
+    """The report written whole into a fresh folder, then swapped in for OUT (files.folder_replaced)."""
+    with folder_replaced(out) as fresh:
         for name, content in files.items():
             data = content.encode("utf-8") if isinstance(content, str) else content
             (fresh / name).write_bytes(data)
-        os.chmod(fresh, 0o777 & ~_umask())
-        if out.exists():
-            old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.old."))
-            os.replace(out, old / out.name)
-            os.replace(fresh, out)
-            shutil.rmtree(old)
-        else:
-            os.replace(fresh, out)
-    finally:
-        if fresh.exists():
-            shutil.rmtree(fresh)
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def _reverse_ids(text: str, cat: Catalogue) -> tuple[list[str], list[str]]:

@@ -1,4 +1,5 @@
-"""`python -m avantsatie review SESSION --out DIR`: DIR/review.html and its videos (webcam, robot, screen)."""
+"""`python -m avantsatie review SESSION --out DIR`: DIR/review.html and its videos (webcam, robot, screen),
+written whole: into a fresh folder, swapped in for DIR at the end (an earlier review only with --force)."""
 
 from __future__ import annotations
 
@@ -11,9 +12,12 @@ from typing import Any
 
 from avantsatie.config import Config
 from avantsatie.errors import EXIT_CONFIG, ConfigError
+from avantsatie.files import folder_replaced
 from avantsatie.music.scores import Piece
 
 WEBCAM_MIME = {".mp4": "video/mp4", ".webm": "video/webm"}
+VIDEOS = ("webcam", "robot", "screen")
+REVIEW_FILES = frozenset({"review.html"} | {f"{video}{suffix}" for video in VIDEOS for suffix in WEBCAM_MIME})
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -26,10 +30,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "screen drawn from the events, side by side and in sync (the session's time); under them every\n"
         "guess (note, Hot/Cold, the posture shown), screen, nod and operator action: click one to seek\n"
         "every video there. Open the page in a browser; it needs no network.\n"
+        "DIR is written whole: a new or empty DIR is filled; one that holds an earlier review is refused\n"
+        "unless --force, which replaces it whole (no file of the earlier review is left); one that holds\n"
+        "anything else is always refused.\n"
         "Example: python -m avantsatie review sessions/20261213-142501_P07_erik --out review-P07",
     )
     review.add_argument("session", type=Path, metavar="SESSION", help="a session folder (holds events.jsonl)")
     review.add_argument("--out", type=Path, required=True, metavar="DIR", help="where to write review.html")
+    review.add_argument(
+        "--force",
+        action="store_true",
+        help="replace the earlier review in DIR whole (without it, a DIR holding a review is refused)",
+    )
     review.add_argument("--fps", type=float, default=5.0, help="frames per second of the drawn videos (5)")
     review.add_argument(
         "--width", type=int, default=800, metavar="PX", help="width of the drawn videos (800; 16:9)"
@@ -71,16 +83,35 @@ def cmd_review(args: argparse.Namespace, load: Callable[[], tuple[Config, tuple[
         return _error(err.problems[0])
     if not events:
         return _error(f"{folder / 'events.jsonl'}: no events (expected a session's events)")
+    problem = out_problem(args.out, args.force)
+    if problem is not None:
+        return _error(problem)
     try:
-        args.out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        return _error(f"--out {args.out}: {err.strerror} (expected a folder this user can write)")
-    try:
-        page = write_review(folder, events, config, pieces, args.out, args.fps, args.width, args.lang)
+        with folder_replaced(args.out) as fresh:
+            page = write_review(folder, events, config, pieces, fresh, args.fps, args.width, args.lang)
     except ValueError as err:
         return _error(str(err))
-    print(f"review written to {page}")
+    except OSError as err:
+        return _error(f"--out {args.out}: {err.strerror} (expected a folder this user can write)")
+    print(f"review written to {args.out / page.name}")
     return 0
+
+
+def out_problem(out: Path, force: bool) -> str | None:
+    """Why DIR cannot take the review, or None: it is new, empty, or (with --force) an earlier review."""
+    if not out.exists():
+        return None
+    if not out.is_dir():
+        return f"--out {out}: not a folder (expected a folder to write the review to)"
+    names = sorted(p.name for p in out.iterdir())
+    foreign = [n for n in names if n not in REVIEW_FILES]
+    if foreign:
+        listed = ", ".join(foreign[:3]) + (", …" if len(foreign) > 3 else "")
+        expected = "expected a new or empty folder, or an earlier review"
+        return f"--out {out}: holds {listed}, not a review ({expected})"
+    if names and not force:
+        return f"--out {out}: holds an earlier review (expected --force to replace it whole, or another DIR)"
+    return None
 
 
 def write_review(

@@ -91,7 +91,7 @@ def test_the_session_folder_holds_the_video_its_frame_times_and_the_servo_goals(
 
 
 @pytest.mark.slow
-def test_review_writes_the_page_and_its_videos_and_refuses_a_folder_without_a_session(
+def test_review_writes_the_page_and_its_videos_replaces_an_earlier_one_only_with_force(
     filmed: tuple[Path, Path], tmp_path: Path
 ) -> None:
     config, folder = filmed
@@ -106,6 +106,32 @@ def test_review_writes_the_page_and_its_videos_and_refuses_a_folder_without_a_se
     refused = program("review", str(tmp_path), "--out", str(tmp_path / "x"))
     assert refused.returncode == 2 and refused.stderr.count("\n") == 1 and "no events.jsonl" in refused.stderr
     assert "Traceback" not in refused.stderr
+
+    again = [
+        "review",
+        str(folder),
+        "--out",
+        str(out),
+        "--config",
+        str(config),
+        "--fps",
+        "2",
+        "--width",
+        "320",
+    ]
+    (out / "webcam.webm").write_bytes(b"an earlier review's video")  # of a VP9 session, say
+    refused = program(*again)
+    assert refused.returncode == 2 and refused.stderr.count("\n") == 1 and "--force" in refused.stderr
+    assert (out / "webcam.webm").is_file() and (out / "review.html").read_text(encoding="utf-8") == page
+    done = program(*again, "--force")
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert {p.name for p in out.iterdir()} == {"review.html", "webcam.mp4", "robot.mp4", "screen.mp4"}
+    assert decoded_frames(out / "robot.mp4")[0][1].shape[1] == 320  # drawn again, at the new width
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no half-written folder left
+    (out / "notes.txt").write_text("a researcher's notes", encoding="utf-8")
+    refused = program(*again, "--force")
+    assert refused.returncode == 2 and "notes.txt, not a review" in refused.stderr
+    assert (out / "notes.txt").is_file()  # never removed
 
 
 @pytest.mark.slow
