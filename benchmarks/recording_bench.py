@@ -6,7 +6,10 @@ the face tracker's tap, the twin microphone's tones in the same file), stopped b
 session: the 50 Hz controller's missed ticks and p99 jitter (`controller_stats`), the process's CPU, the
 frames recorded and their rate in session time, the file's size per minute.
 
-Part 2, the encoder alone on webcam-like pictures (a photograph panned across a 1280×720 frame with
+Part 2, `review` of the filmed session (its robot and screen videos drawn at 5 fps, 800 px wide): the
+CPU seconds per minute of session.
+
+Part 3, the encoder alone on webcam-like pictures (a photograph panned across a 1280×720 frame with
 sensor noise, 30 fps; the simulated camera's flat colours compress far better than a room does): CPU
 per frame and size per minute, H.264 and VP9.
 
@@ -38,7 +41,9 @@ ENV = {
 }
 
 
-def run_session(root: Path, video: bool, seconds: float, camera: tuple[int, int]) -> dict[str, float]:
+def run_session(
+    root: Path, video: bool, seconds: float, camera: tuple[int, int]
+) -> tuple[dict[str, float], Path]:
     text = DEFAULT_CONFIG.read_text(encoding="utf-8")
     text = text.replace("\nvideo = false", f"\nvideo = {'true' if video else 'false'}")
     text = text.replace('\naudio_device = ""', '\naudio_device = "default"')
@@ -81,7 +86,17 @@ def run_session(root: Path, video: bool, seconds: float, camera: tuple[int, int]
         span = times[-1] - times[0] if len(times) > 1 else 0.0
         out["fps"] = (len(times) - 1) / span if span else 0.0
         out["mb_per_min"] = path.stat().st_size / 1e6 / (recording["duration_s"] / 60.0)
-    return out
+    return out, folder
+
+
+def review_cpu_s(folder: Path, out: Path, session_s: float) -> float:
+    """`review` of `folder` (a subprocess, its defaults): CPU seconds per session minute."""
+    cmd = [sys.executable, "-m", "avantsatie", "review", str(folder), "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)
+    _, status, usage = os.wait4(proc.pid, 0)
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"review of {folder} failed")
+    return (usage.ru_utime + usage.ru_stime) / (session_s / 60.0)
 
 
 def natural_frames(count: int, size: tuple[int, int]) -> list[np.ndarray]:
@@ -123,8 +138,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         width, height = (int(v) for v in args.camera.lower().split("x"))
-        off = run_session(root, False, args.seconds, (width, height))
-        on = run_session(root, True, args.seconds, (width, height))
+        off, _ = run_session(root, False, args.seconds, (width, height))
+        on, filmed = run_session(root, True, args.seconds, (width, height))
         print(
             f"Whole program, {args.seconds:.0f} s real time each,"
             f" simulated camera {args.camera} at 30 fps, 50 Hz"
@@ -139,6 +154,11 @@ def main() -> None:
             )
         extra_cpu_ms = (on["cpu_s"] - off["cpu_s"]) / max(1, on["frames"]) * 1000.0
         print(f"recording's CPU per frame (on − off, whole process): {extra_cpu_ms:.1f} ms")
+        print(f"session time covered by the video: {on.get('fps', 0.0) * 60:.0f} frames a minute")
+        review_s = review_cpu_s(filmed, root / "review", on["session_s"])
+        print(
+            f"\nreview of the filmed session ({on['session_s']:.0f} s): {review_s:.1f} CPU s per session minute"
+        )
         fps = 30.0
         frames = natural_frames(int(20 * fps), (1280, 720))
         print("\nEncoder alone, webcam-like 1280x720 at 30 fps (a photograph panned, sensor noise), 20 s")

@@ -90,9 +90,10 @@ class VideoFile:
     def has_sound(self) -> bool:
         return self._audio is not None
 
-    def frame(self, bgr: np.ndarray, t_s: float) -> bool:
-        """Add a BGR frame (height × width × 3, uint8) shown from `t_s`; False (skipped) when it is not
-        later than the last one by a millisecond, or its size is not the file's."""
+    def frame(self, bgr: np.ndarray, t_s: float, *, order: Literal["bgr", "rgb"] = "bgr") -> bool:
+        """Add a BGR frame (height × width × 3, uint8; `order="rgb"`: RGB, as pygame draws) shown from
+        `t_s`; False (skipped) when it is not later than the last one by a millisecond, or its size is not
+        the file's."""
         t_ms = round(t_s * 1000.0)
         if t_ms <= self._last_ms or not math.isfinite(t_s):
             return False
@@ -100,13 +101,13 @@ class VideoFile:
         if bgr.shape[0] < height or bgr.shape[1] < width:
             return False
         if self.frames == 0 and t_ms > 0:  # a black lead frame: the file's time starts at 0 (MP4 would shift)
-            self._encode(np.zeros((height, width, 3), dtype=np.uint8), 0)
-        self._encode(bgr[:height, :width], t_ms)
+            self._encode(np.zeros((height, width, 3), dtype=np.uint8), 0, order)
+        self._encode(bgr[:height, :width], t_ms, order)
         self.duration_s = t_s
         return True
 
-    def _encode(self, bgr: np.ndarray, t_ms: int) -> None:
-        picture = av.VideoFrame.from_ndarray(np.ascontiguousarray(bgr), format="bgr24")
+    def _encode(self, pixels: np.ndarray, t_ms: int, order: Literal["bgr", "rgb"]) -> None:
+        picture = av.VideoFrame.from_ndarray(np.ascontiguousarray(pixels), format=f"{order}24")
         picture.pts, picture.time_base = t_ms, _MS
         for packet in self._video.encode(picture):
             self._container.mux(packet)

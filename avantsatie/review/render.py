@@ -2,14 +2,14 @@
 from above: screen/robot_view.py) posed from servo_goals.csv, and the projector screen (screen/draw.py)
 from the replayed screens. Both start at session time 0 and are drawn every 1/fps s, so that they keep
 the webcam video's time; a picture that did not change adds no frame (the last one stays on, up to a
-second). Drawn headless (SDL's dummy video driver), encoded by recording.encoder.
+second). Drawn headless (SDL's dummy video driver), encoded by recording.encoder from pygame's own RGB
+bytes (no copy to BGR; a picture is compared with the last one as bytes, not hashed).
 """
 
 from __future__ import annotations
 
 import bisect
 import csv
-import hashlib
 import math
 import os
 from collections.abc import Callable, Sequence
@@ -29,12 +29,11 @@ Progress = Callable[[int, int], None]
 PRESSED_S = 0.4  # a key is drawn pressed this long after the note
 
 
-def _surface_to_bgr(surface: Any) -> np.ndarray:
+def _surface_rgb(surface: Any) -> bytes:
+    """The surface's pixels, RGB, row by row."""
     import pygame
 
-    width, height = surface.get_size()
-    rgb = np.frombuffer(pygame.image.tobytes(surface, "RGB"), dtype=np.uint8).reshape(height, width, 3)
-    return rgb[:, :, ::-1]
+    return bytes(pygame.image.tobytes(surface, "RGB"))
 
 
 class _Held:
@@ -144,13 +143,13 @@ def _draw_robot(
     note_times: Sequence[float],
     condition: str,
     t: float,
-) -> np.ndarray:
+) -> bytes:
     first = bisect.bisect_left(note_times, t - PRESSED_S)
     last = bisect.bisect_right(note_times, t)
     pressed = tuple(n for _, n in notes[first:last])
     state = state_type(pose.at(t), player.at(t), None, expression.at(t), pressed, f"{condition} · {t:7.1f} s")
     view.draw(surface, state)
-    return _surface_to_bgr(surface)
+    return _surface_rgb(surface)
 
 
 def render_screens(
@@ -178,10 +177,10 @@ def render_screens(
     surface = pygame.Surface(size)
     held = _Held([s.t_s for s in shown], list(shown), shown[0])
 
-    def draw(t: float) -> np.ndarray:
+    def draw(t: float) -> bytes:
         now: Shown = held.at(t)
         draw_screen(surface, now.state, now.status, texts, fonts, t_s=t - now.t_s)
-        return _surface_to_bgr(surface)
+        return _surface_rgb(surface)
 
     return _encode_frames(out, codec, size, fps, end_s, draw, progress)
 
@@ -192,7 +191,7 @@ def _encode_frames(
     size: tuple[int, int],
     fps: float,
     end_s: float,
-    draw: Callable[[float], np.ndarray],
+    draw: Callable[[float], bytes],
     progress: Progress | None,
 ) -> int:
     count = max(1, math.floor(end_s * fps) + 1)
@@ -203,10 +202,10 @@ def _encode_frames(
         for k in range(count):
             t = k / fps
             picture = draw(t)
-            digest = hashlib.blake2b(picture.tobytes(), digest_size=16).digest()
-            if digest != last or t - last_s >= KEYFRAME_S or k == count - 1:  # a still picture: no new frame
-                video.frame(picture, t)
-                last, last_s = digest, t
+            if picture != last or t - last_s >= KEYFRAME_S or k == count - 1:  # a still picture: no new frame
+                rgb = np.frombuffer(picture, dtype=np.uint8).reshape(size[1], size[0], 3)
+                video.frame(rgb, t, order="rgb")
+                last, last_s = picture, t
             if progress is not None and (k % 50 == 0 or k == count - 1):
                 progress(k + 1, count)
     finally:
