@@ -157,7 +157,7 @@ def main() -> None:
         print(f"session time covered by the video: {on.get('fps', 0.0) * 60:.0f} frames a minute")
         review_s = review_cpu_s(filmed, root / "review", on["session_s"])
         print(
-            f"\nreview of the filmed session ({on['session_s']:.0f} s): {review_s:.1f} CPU s per session minute"
+            f"\nreview of the filmed session ({on['session_s']:.0f} s): {review_s:.1f} CPU s a session minute"
         )
         fps = 30.0
         frames = natural_frames(int(20 * fps), (1280, 720))
