@@ -154,7 +154,6 @@ def main() -> None:
             )
         extra_cpu_ms = (on["cpu_s"] - off["cpu_s"]) / max(1, on["frames"]) * 1000.0
         print(f"recording's CPU per frame (on − off, whole process): {extra_cpu_ms:.1f} ms")
-        print(f"session time covered by the video: {on.get('fps', 0.0) * 60:.0f} frames a minute")
         review_s = review_cpu_s(filmed, root / "review", on["session_s"])
         print(
             f"\nreview of the filmed session ({on['session_s']:.0f} s): {review_s:.1f} CPU s a session minute"
