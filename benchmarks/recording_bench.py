@@ -1,10 +1,11 @@
 """Benchmark: what recording a session costs, recording on against off in the same run.
 
-Part 1, the whole program: `run --sim --headless --autoplay hints` in real time for SECONDS, once with
-`[recording] video = false` and once with `video = true` (the simulated camera's 1280×720 frames through
-the face tracker's tap, the twin microphone's tones in the same file), stopped by SIGINT; from each
-session: the 50 Hz controller's missed ticks and p99 jitter (`controller_stats`), the process's CPU, the
-frames recorded and their rate in session time, the file's size per minute.
+Part 1, the whole program: `run --sim --headless --autoplay hints` in real time for SECONDS, with
+`[recording] video = false` and with `video = true` (every frame of the simulated camera's 1280×720, the
+twin microphone's tones in the same file), in turn (off, on, off, on, … for TRIALS pairs: the other load
+of a shared machine falls on both alike), stopped by SIGINT; from each session: the 50 Hz controller's
+missed ticks and p99 jitter (`controller_stats`), the process's CPU, the frames recorded and their rate in
+session time, the file's size per minute; and the medians.
 
 Part 2, `review` of the filmed session (its robot and screen videos drawn at 5 fps, 800 px wide): the
 CPU seconds per minute of session.
@@ -13,7 +14,7 @@ Part 3, the encoder alone on webcam-like pictures (a photograph panned across a 
 sensor noise, 30 fps; the simulated camera's flat colours compress far better than a room does): CPU
 per frame and size per minute, H.264 and VP9.
 
-    python benchmarks/recording_bench.py [--seconds 60] [--camera 1280x720]
+    python benchmarks/recording_bench.py [--seconds 60] [--trials 2] [--camera 1280x720]
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import json
 import os
 import resource
 import signal
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -134,24 +136,42 @@ def main() -> None:
     parser.add_argument(
         "--camera", default="1280x720", metavar="WxH", help="the camera's size (default 1280x720)"
     )
+    parser.add_argument("--trials", type=int, default=2, help="pairs of sessions, off then on (default 2)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        root = Path(tmp)
         width, height = (int(v) for v in args.camera.lower().split("x"))
-        off, _ = run_session(root, False, args.seconds, (width, height))
-        on, filmed = run_session(root, True, args.seconds, (width, height))
+        runs: dict[str, list[dict[str, float]]] = {"off": [], "on": []}
+        filmed = Path(tmp)
+        for k in range(args.trials):
+            for name in ("off", "on"):
+                root = Path(tmp) / f"{name}{k}"
+                root.mkdir()
+                result, folder = run_session(root, name == "on", args.seconds, (width, height))
+                runs[name].append(result)
+                filmed = folder if name == "on" else filmed
         print(
-            f"Whole program, {args.seconds:.0f} s real time each,"
-            f" simulated camera {args.camera} at 30 fps, 50 Hz"
+            f"Whole program, {args.seconds:.0f} s real time each, {args.trials} × off then on,"
+            f" simulated camera {args.camera} at 30 fps, 50 Hz; load average at the end"
+            f" {os.getloadavg()[0]:.1f}"
         )
         print(f"{'recording':<10} {'ticks':>6} {'missed':>7} {'p99 jitter':>11} {'CPU s':>6} {'frames':>7}"
               f" {'dropped':>7} {'fps':>5} {'MB/min':>7}")  # fmt: skip
-        for name, r in (("off", off), ("on", on)):
+        rows = [
+            (f"{name} {k + 1}", r)
+            for k in range(args.trials)
+            for name in ("off", "on")
+            for r in [runs[name][k]]
+        ]
+        median = {name: {key: statistics.median(r.get(key, 0.0) for r in runs[name]) for key in runs["on"][0]}
+                  for name in ("off", "on")}  # fmt: skip
+        rows += [("off median", median["off"]), ("on median", median["on"])]
+        for name, r in rows:
             fps, mb = r.get("fps", 0.0), r.get("mb_per_min", 0.0)
             print(
                 f"{name:<10} {r['ticks']:>6.0f} {r['missed']:>7.0f} {r['p99_ms']:>8.2f} ms"
                 f" {r['cpu_s']:>6.1f} {r['frames']:>7.0f} {r['dropped']:>7.0f} {fps:>5.1f} {mb:>7.2f}"
             )
+        off, on = median["off"], median["on"]
         extra_cpu_ms = (on["cpu_s"] - off["cpu_s"]) / max(1, on["frames"]) * 1000.0
         print(f"recording's CPU per frame (on − off, whole process): {extra_cpu_ms:.1f} ms")
         review_s = review_cpu_s(filmed, root / "review", on["session_s"])

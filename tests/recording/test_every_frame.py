@@ -118,23 +118,28 @@ async def filmed(
     log = LogDouble()
     recording.close(log, session.now())  # type: ignore[arg-type]
     ((kind, _, summary),) = log.events
-    assert kind == "recording" and summary["dropped"] == 0 and summary["frames"] == 1 + given
+    assert kind == "recording" and summary["dropped"] == 0
     during = [session.at(t) for t in delivered if session.at(t) >= 0.0]
+    captured = feed.captured
+    await clock.advance(5 / FPS)
+    assert feed.captured == captured  # the recording unsubscribed: the camera is grabbed for the tracker only
     capture.cancel()
     await asyncio.gather(capture, return_exceptions=True)
     with open(folder / FRAMES_FILE, encoding="utf-8") as f:
         rows = [(int(i), float(t)) for i, t in list(csv.reader(f))[1:]]
+    assert summary["frames"] == len(rows)
     return given, during, tracked, rows
 
 
 def test_frames_the_tracker_skipped_are_in_the_video(tmp_path: Path) -> None:
     given, delivered, tracked, rows = run(filmed(tmp_path, frame_loss=0.1))
-    assert len(rows) == 1 + given  # the black lead frame and every frame the camera gave while filmed
-    assert PERIODS * 0.7 < given < PERIODS  # one a period, less those the twin lost (as a webcam does)
-    assert len(tracked) <= PERIODS // TRACKER_EVERY  # the tracker took a third of them
-    assert rows[0] == (0, 0.0)
-    assert [t for _, t in rows[1:]] == [round(t, 4) for t in delivered]  # every delivered frame, in order
-    assert [i for i, _ in rows] == list(range(len(delivered) + 1))
+    times = [round(t, 4) for t in delivered]
+    lead = [0.0] if times[0] > 0.0 else []  # the black lead frame, when the first came after 0 s
+    assert len(rows) == len(lead) + given  # every frame the camera gave while filmed
+    assert PERIODS * 0.7 < given <= PERIODS + 1  # one a period, less those the twin lost (as a webcam does)
+    assert len(tracked) <= PERIODS // TRACKER_EVERY + 1  # the tracker took a third of them
+    assert [t for _, t in rows] == lead + times  # each at its time, in order
+    assert [i for i, _ in rows] == list(range(len(rows)))
 
 
 def test_while_nobody_records_the_camera_is_grabbed_only_for_the_tracker(tmp_path: Path) -> None:

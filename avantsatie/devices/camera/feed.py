@@ -37,24 +37,36 @@ thread: it must only hand the frame on (a queue, a reference), never work on it 
 
 
 class FrameFanout:
-    """Who sees the camera's frames. Subscribe and unsubscribe from the event loop; `deliver` from any
-    thread (it reads a snapshot of the subscribers)."""
+    """Who sees the camera's frames. Subscribe and unsubscribe from the event loop's thread; `deliver`
+    from any thread (it reads a snapshot of the subscribers)."""
 
     def __init__(self) -> None:
         self._subscribers: tuple[tuple[FrameSubscriber, bool], ...] = ()
+        self._every_frame = asyncio.Event()
 
     def subscribe(self, subscriber: FrameSubscriber, *, every_frame: bool = False) -> None:
         """`every_frame`: it needs each frame the camera gives (a recording), not only the tracker's."""
-        self.unsubscribe(subscriber)
-        self._subscribers = (*self._subscribers, (subscriber, every_frame))
+        self._subscribers = (*(s for s in self._subscribers if s[0] != subscriber), (subscriber, every_frame))
+        self._changed()
 
     def unsubscribe(self, subscriber: FrameSubscriber) -> None:
         self._subscribers = tuple(s for s in self._subscribers if s[0] != subscriber)
+        self._changed()
 
     @property
     def every_frame(self) -> bool:
         """Whether someone needs every frame the camera gives."""
-        return any(every for _, every in self._subscribers)
+        return self._every_frame.is_set()
+
+    async def wait_every_frame(self) -> None:
+        """Until someone needs every frame."""
+        await self._every_frame.wait()
+
+    def _changed(self) -> None:
+        if any(every for _, every in self._subscribers):
+            self._every_frame.set()
+        else:
+            self._every_frame.clear()
 
     def deliver(self, frame: CameraFrame | None) -> None:
         for subscriber, _ in self._subscribers:
@@ -107,13 +119,15 @@ class CameraFeed:
 
     async def run(self) -> None:
         """Capture one frame per camera period while a subscriber wants every frame (a late capture skips
-        its period, never queues it); idle ticks otherwise. Until cancelled."""
-        async for _tick in ticks(self.clock, 1.0 / self.fps):
-            if self.fanout.every_frame:
+        its period, never queues it); idle otherwise. Until cancelled."""
+        while True:
+            await self.fanout.wait_every_frame()
+            async for _tick in ticks(self.clock, 1.0 / self.fps):
+                if not self.fanout.every_frame:
+                    break
                 await asyncio.to_thread(self.capture)
-            elif self._fresh:
-                with self._newest:  # capturing ended: a frame of then is no frame for the tracker later
-                    self._frame, self._fresh = None, False
+            with self._newest:  # capturing ended: a frame of then is no frame for the tracker later
+                self._frame, self._fresh = None, False
 
     def close(self) -> None:
         self.source.close()
