@@ -2,18 +2,22 @@
 its own thread so that the event loop (and the face tracker's worker) never waits for the encoder or
 the disk.
 
-`frame()` and `sound()` only queue (a full queue drops the frame and counts it: the tracker is never
-held up). The thread opens the file at the first frame's size — what the camera gives, whatever was
-asked — and encodes each frame at its session time, one `frame,t_s` row per frame of the file in the CSV (the
-black lead frame at 0 s included, when the camera's first frame came later). Every
-second it checks the disk: below `min_free_mb` it stops the recording first (one log line; the file
-stays playable, the session goes on), as it does when a write fails (a full disk, a removed drive).
+`frame()` and `sound()` only queue (a full queue drops the frame and counts it: the capture is never
+held up). A writer that falls behind (more than `THIN_BEHIND_S` of frames waiting: the CPU is short)
+encodes at most `THIN_FPS` frames a second of session time until it catches up, counting the others as
+`thinned`: it gives the CPU back rather than filling its queue. The thread opens the file at the first
+frame's size — what the camera gives, whatever was asked — and encodes each frame at its session time,
+one `frame,t_s` row per frame of the file in the CSV (the black lead frame at 0 s included, when the
+camera's first frame came later). Every second it checks the disk: below `min_free_mb` it stops the
+recording first (one log line; the file stays playable, the session goes on), as it does when a write
+fails (a full disk, a removed drive).
 """
 
 from __future__ import annotations
 
 import csv
 import logging
+import math
 import queue
 import shutil
 import threading
@@ -33,8 +37,20 @@ logger = logging.getLogger(__name__)
 
 FRAMES_FILE = "video_frames.csv"
 QUEUE_S = 2.0  # frames waiting for the encoder, in seconds of camera time, before new ones are dropped
+THIN_BEHIND_S = 0.5  # this much waiting, in seconds of camera time: the writer is behind…
+THIN_FPS = 12.0  # …and encodes at most this many frames a session second (≥ 10) until it catches up
 DISK_CHECK_S = 1.0  # session seconds between free-space checks
 _STOP = None
+
+
+def thinned(waiting: int, behind_at: float, t_s: float, due_s: float) -> tuple[bool, float]:
+    """Whether the writer skips the frame of `t_s` — `waiting` items are queued behind it; from `behind_at`
+    on it is behind, and keeps a frame only once `due_s` has come — and the next frame's due time (one
+    THIN_FPS period on, with at most one period of credit)."""
+    step_s = 1.0 / THIN_FPS
+    if waiting >= behind_at and t_s < due_s - 1e-9:
+        return True, due_s
+    return False, max(due_s, t_s - step_s) + step_s
 
 
 def free_bytes(path: Path) -> int:
@@ -48,7 +64,8 @@ class RecordingSummary:
 
     file: str | None
     frames: int
-    dropped: int
+    dropped: int  # the queue was full
+    thinned: int  # the writer was behind
     size_px: tuple[int, int] | None
     duration_s: float
     sound: bool
@@ -59,6 +76,7 @@ class RecordingSummary:
             "file": self.file,
             "frames": self.frames,
             "dropped": self.dropped,
+            "thinned": self.thinned,
             "size_px": list(self.size_px) if self.size_px else None,
             "duration_s": round(self.duration_s, 3),
             "sound": self.sound,
@@ -79,6 +97,7 @@ class SessionRecorder:
         expected_size: tuple[int, int] | None = None,
         disk_free: Callable[[Path], int] = free_bytes,
         queue_s: float = QUEUE_S,
+        behind_s: float = THIN_BEHIND_S,
     ) -> None:
         self.folder = folder
         self.config = config
@@ -87,6 +106,9 @@ class SessionRecorder:
         self.expected_size = expected_size
         self.path = folder / video_name(config.codec)
         self.dropped = 0
+        self.thinned = 0
+        self._behind_at: float = max(2, round(fps * behind_s)) if math.isfinite(behind_s) else math.inf
+        self._due_s = -math.inf
         self.stopped: str | None = None
         self._disk_free = disk_free
         self._queue: queue.Queue[tuple[str, np.ndarray, float] | None] = queue.Queue(
@@ -134,6 +156,7 @@ class SessionRecorder:
             file=self.path.name if file is not None else None,
             frames=file.frames if file is not None else 0,
             dropped=self.dropped,
+            thinned=self.thinned,
             size_px=file.size if file is not None else None,
             duration_s=file.duration_s if file is not None else 0.0,
             sound=file is not None and file.has_sound,
@@ -171,6 +194,10 @@ class SessionRecorder:
                     return
             if self._file is None:
                 self._open(data)
+            skip, self._due_s = thinned(self._queue.qsize(), self._behind_at, t_s, self._due_s)
+            if skip:
+                self.thinned += 1
+                return
             self._add(data, t_s)
         except (OSError, ValueError, av.FFmpegError) as err:  # a full disk is an OSError (ENOSPC)
             self._stop(f"writing {self.path.name} failed: {err}")

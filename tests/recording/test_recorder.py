@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import itertools
 import logging
+import math
 from pathlib import Path
 
 import numpy as np
@@ -12,12 +13,14 @@ import pytest
 
 from avantsatie.config import RecordingConfig
 from avantsatie.recording.encoder import AUDIO_RATE_HZ
-from avantsatie.recording.recorder import FRAMES_FILE, SessionRecorder
+from avantsatie.recording.recorder import FRAMES_FILE, THIN_FPS, SessionRecorder, thinned
 
 from .helpers import decoded_frames, decoded_sound
 
 FPS = 15.0
-QUEUE_S = 1000.0  # the tests feed frames faster than real time: none may be dropped
+# The tests feed frames faster than real time: none may be dropped, nor thinned (thinned_out is tested
+# on its own).
+UNHURRIED: dict[str, float] = {"queue_s": 1000.0, "behind_s": math.inf}
 
 
 def frame(value: int, size: tuple[int, int] = (320, 240)) -> np.ndarray:
@@ -33,7 +36,7 @@ def rows(folder: Path) -> list[tuple[int, float]]:
 
 @pytest.mark.parametrize(("codec", "name"), [("h264", "video.mp4"), ("vp9", "video.webm")])
 def test_every_frame_is_in_the_file_at_its_session_time(tmp_path: Path, codec: str, name: str) -> None:
-    recorder = SessionRecorder(tmp_path, RecordingConfig(video=True, codec=codec), FPS, queue_s=QUEUE_S)  # type: ignore[arg-type]
+    recorder = SessionRecorder(tmp_path, RecordingConfig(video=True, codec=codec), FPS, **UNHURRIED)  # type: ignore[arg-type]
     times = [2.0 + k / FPS + (0.013 if k % 3 == 0 else 0.0) for k in range(45)]  # irregular, as a camera is
     for k, t in enumerate(times):
         recorder.frame(frame(40 + 4 * k), t)
@@ -51,7 +54,7 @@ def test_a_camera_without_the_asked_size_is_recorded_at_the_size_it_gives(
     tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
     recorder = SessionRecorder(
-        tmp_path, RecordingConfig(video=True), FPS, expected_size=(1280, 720), queue_s=QUEUE_S
+        tmp_path, RecordingConfig(video=True), FPS, expected_size=(1280, 720), **UNHURRIED
     )
     with caplog.at_level(logging.WARNING):
         for k in range(5):
@@ -73,7 +76,7 @@ def test_a_filling_disk_stops_the_recording_first_and_leaves_a_playable_file(
         return 2_000_000_000 if len(checks) < 3 else 400_000_000
 
     recorder = SessionRecorder(
-        tmp_path, RecordingConfig(video=True, min_free_mb=500), FPS, disk_free=disk_free, queue_s=QUEUE_S
+        tmp_path, RecordingConfig(video=True, min_free_mb=500), FPS, disk_free=disk_free, **UNHURRIED
     )
     with caplog.at_level(logging.ERROR):
         for k in range(60):
@@ -89,7 +92,7 @@ def test_a_filling_disk_stops_the_recording_first_and_leaves_a_playable_file(
 
 
 def test_the_sound_is_in_the_same_file_in_sync_with_the_pictures(tmp_path: Path) -> None:
-    recorder = SessionRecorder(tmp_path, RecordingConfig(video=True), FPS, sound=True, queue_s=QUEUE_S)
+    recorder = SessionRecorder(tmp_path, RecordingConfig(video=True), FPS, sound=True, **UNHURRIED)
     onset_s = 2.0
     block = AUDIO_RATE_HZ // 50  # 20 ms blocks, as a microphone delivers them
     for k in range(int(4.0 * FPS)):
@@ -124,9 +127,23 @@ def test_a_failing_write_stops_the_recording_and_close_still_returns(
         return real(self, bgr, t_s)
 
     monkeypatch.setattr(VideoFile, "frame", full_disk)
-    recorder = SessionRecorder(tmp_path, RecordingConfig(video=True), FPS, queue_s=QUEUE_S)
+    recorder = SessionRecorder(tmp_path, RecordingConfig(video=True), FPS, **UNHURRIED)
     for k in range(30):
         recorder.frame(frame(k * 8), k / FPS)
     summary = recorder.close()
     assert summary.frames == 10 and summary.stopped is not None and "No space left" in summary.stopped
     assert len(decoded_frames(tmp_path / "video.mp4")) == 10  # what was written still plays
+
+
+def test_a_writer_behind_encodes_thin_fps_until_it_catches_up() -> None:
+    behind_at = 7  # half a second of frames at 15 fps
+    for fps in (15.0, 30.0):
+        due, kept = -math.inf, []
+        for k in range(1, round(2 * fps) + 1):  # 2 s of frames, the writer behind all along
+            t = k / fps
+            skip, due = thinned(behind_at, behind_at, t, due)
+            kept += [] if skip else [t]
+        assert len(kept) / 2.0 == pytest.approx(THIN_FPS, abs=0.5), fps  # ≥ 10 a second of session time
+        assert all(b - a >= 1.0 / fps - 1e-9 for a, b in itertools.pairwise(kept))
+        caught_up = [thinned(behind_at - 1, behind_at, kept[-1] + k / fps, due)[0] for k in range(1, 4)]
+        assert caught_up == [False, False, False]  # caught up: every frame again
