@@ -16,7 +16,6 @@ from pathlib import Path
 from typing import Any, Literal
 
 import av
-import cv2
 import numpy as np
 
 Codec = Literal["h264", "vp9"]
@@ -108,10 +107,7 @@ class VideoFile:
         return True
 
     def _encode(self, pixels: np.ndarray, t_ms: int, order: Literal["bgr", "rgb"]) -> None:
-        # To 4:2:0 by OpenCV (BT.601, limited range: what FFmpeg's own conversion gives, to a grey level):
-        # 1.3 ms of CPU at 1280×720, where PyAV's bgr24 frame and its conversion took 10 ms.
-        yuv = cv2.cvtColor(pixels, cv2.COLOR_BGR2YUV_I420 if order == "bgr" else cv2.COLOR_RGB2YUV_I420)
-        picture = av.VideoFrame.from_ndarray(yuv, format="yuv420p")
+        picture = av.VideoFrame.from_ndarray(np.ascontiguousarray(pixels), format=f"{order}24")
         picture.pts, picture.time_base = t_ms, _MS
         for packet in self._video.encode(picture):
             self._container.mux(packet)
