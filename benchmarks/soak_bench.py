@@ -1,10 +1,11 @@
 """Benchmark: an installation day soaked — the real program, all day, in virtual time, with faults.
 
 One process plays `--sessions` visitors in a row (whole games, leavers, idle gaps of minutes between them)
-through the real `App` on the simulated devices — game, robot controller, the servo bus over its pty to
-the servo twin, the piano's mido backend, the camera twin and the face tracker — on an event loop whose
-time is virtual: when nothing is ready and no worker thread is busy, the loop jumps to its next timer
-instead of sleeping, so a day takes what its work costs, and no tick is late because this machine is busy.
+through the real `App` on the simulated devices — game, robot controller, the servo driver and its twin
+(the Dynamixel bus in process, the Adelino board over its pty), the piano's mido backend, the camera twin
+and the face tracker — on an event loop whose time is virtual: when nothing is ready and no worker thread
+is busy, the loop jumps to its next timer instead of sleeping, so a day takes what its work costs, and no
+tick is late because this machine is busy.
 
 Faults are injected on a schedule through the twins' own hooks: the piano unplugged mid-session and
 plugged back; the camera lost and back; on the Dynamixel bus (`--protocol dynamixel`), replies dropped,

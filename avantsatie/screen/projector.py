@@ -161,9 +161,14 @@ class Projector:
     async def _last_save(self) -> None:
         """The frame being written is counted before the tally (bounded: a stuck disk is not awaited)."""
         saving = self._saving
-        if saving is not None and not saving.done():
+        if saving is None:
+            return
+        if not saving.done():
             with contextlib.suppress(Exception):  # its failure is counted by _saved; a timeout leaves it
                 await asyncio.wait_for(asyncio.shield(saving), SAVE_WAIT_S)
+        # A save that has just finished is counted by its done callback, already queued on the loop: let it
+        # run before the tally (on a busy machine the save often ends in the same loop pass as the task).
+        await asyncio.sleep(0)
 
     def _open(self) -> None:
         pygame.font.init()

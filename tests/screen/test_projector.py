@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import functools
 import logging
 import math
 from pathlib import Path
@@ -172,3 +173,19 @@ async def test_a_frame_that_cannot_be_saved_is_counted_and_logged_and_recording_
 def test_bad_record_rate_is_rejected(config: Config) -> None:
     with pytest.raises(ValueError, match="record_fps must be > 0"):
         Projector(config, lambda: ScreenState(ScreenKind.START), DeviceStatus, record_fps=0)
+
+
+async def test_a_save_that_finished_in_the_stopping_pass_is_in_the_tally(
+    config: Config, tmp_path: Path
+) -> None:
+    # The race a busy machine hits: the worker's save is done, its counting callback still queued, when the
+    # projector stops. The tally must include it.
+    projector = Projector(
+        config, lambda: ScreenState(ScreenKind.START), DeviceStatus, headless=True, record_dir=tmp_path
+    )
+    saving: asyncio.Future[None] = asyncio.get_running_loop().create_future()
+    saving.add_done_callback(functools.partial(projector._saved, tmp_path / "frame_000000.png"))
+    saving.set_exception(OSError(28, "No space left on device"))
+    projector._saving = saving
+    await projector._last_save()
+    assert projector.frames_failed == 1
