@@ -27,6 +27,8 @@ from __future__ import annotations
 import argparse
 import asyncio
 import collections
+import contextlib
+import ctypes
 import dataclasses
 import gc
 import json
@@ -218,6 +220,7 @@ class Probe:
     session: int
     t_s: float
     rss_kb: int
+    trimmed_rss_kb: int  # after malloc_trim: what the process still holds once the allocator gives back
     open_files: int
     threads: int
     tasks: int
@@ -238,6 +241,14 @@ class Injected:
 def rss_kb() -> int:
     with open("/proc/self/statm", encoding="ascii") as f:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") // 1024
+
+
+def trimmed_rss_kb() -> int:
+    """RSS after glibc's malloc_trim(0) hands freed heap pages back to the system. RSS alone cannot tell a
+    leak from memory freed but kept by the allocator for reuse (it grows after bursts, then plateaus)."""
+    with contextlib.suppress(OSError, AttributeError):  # not glibc: the plain RSS
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    return rss_kb()
 
 
 def open_files() -> int:
@@ -365,6 +376,7 @@ class Day:
                     len(self.probes) + 1,
                     app.clock.now(),
                     rss_kb(),
+                    trimmed_rss_kb(),
                     open_files(),
                     threading.active_count(),
                     len(asyncio.all_tasks()),
@@ -521,26 +533,31 @@ def report(day: Day, wall_s: float, code: int) -> str:
     by = {p.session: p for p in day.probes}
     lines += [
         "",
-        "| after session | game time (h) | RSS (MB) | open files | threads | asyncio tasks | objects |",
+        "| after session | game time (h) | RSS (MB) | RSS trimmed (MB) | open files | threads | asyncio tasks"
+        " | objects |",
     ]
-    lines += ["|---|---|---|---|---|---|---|"]
+    lines += ["|---|---|---|---|---|---|---|---|"]
     for n in (1, *CHECKPOINTS, len(day.probes)):
         p = by.get(n)
         if p is not None:
             lines.append(
-                f"| {n} | {p.t_s / 3600:.2f} | {p.rss_kb / 1024:.1f} | {p.open_files} | {p.threads}"
+                f"| {n} | {p.t_s / 3600:.2f} | {p.rss_kb / 1024:.1f} | {p.trimmed_rss_kb / 1024:.1f}"
+                f" | {p.open_files} | {p.threads}"
                 f" | {p.tasks}"
                 f" | {p.objects} |"
             )
     settled = [p for p in day.probes if p.session >= WARM_UP]
     if len(settled) >= 2:
-        grown_kb = settled[-1].rss_kb - settled[0].rss_kb
-        per = grown_kb / (settled[-1].session - settled[0].session)
         span = settled[-1].session - settled[0].session
-        lines += [
-            "",
-            f"RSS growth after session {WARM_UP}: {grown_kb} KB over {span} sessions ({per:.1f} KB/session)",
-        ]
+        lines.append("")
+        for name, grown_kb in (
+            ("RSS", settled[-1].rss_kb - settled[0].rss_kb),
+            ("RSS trimmed", settled[-1].trimmed_rss_kb - settled[0].trimmed_rss_kb),
+        ):
+            lines.append(
+                f"{name} growth after session {WARM_UP}: {grown_kb} KB over {span} sessions"
+                f" ({grown_kb / span:.1f} KB/session)"
+            )
     return "\n".join(lines)
 
 
