@@ -37,12 +37,12 @@ run: $(STAMP)
 			--autoplay hints --speed 10; \
 	fi
 
-# Four workers on two cores: many tests spend their time waiting on games that run in real time, so two
-# workers leave the cores idle; measured on this 2-core machine beside two busy processes, -n 4 took 400 s
-# where -n 3 took 463-534 s (README, Tests).
+# Six workers on two cores: many tests spend their time waiting on games that run in real time, so two
+# workers leave the cores idle. Measured on this 2-core machine beside two CPU-bound processes: the tests took
+# 429 s with -n 6, about 555 s with -n 4 (README, Tests).
 test: $(STAMP)
 	$(BIN)/python -m mypy
-	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(BIN)/python -m pytest -q -n 4 --dist worksteal
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(BIN)/python -m pytest -q -n 6 --dist worksteal
 
 bench: $(STAMP)
 	@for b in benchmarks/*.py; do echo "== $$b"; SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(BIN)/python $$b || exit 1; done
