@@ -7,12 +7,10 @@ export PYGAME_HIDE_SUPPORT_PROMPT := 1
 
 .PHONY: install lock run test bench lint check screens clean
 
-# --no-compile: Python compiles each module on its first import instead of pip compiling every file of every
-# dependency up front (17 s instead of 52 s for the install on this machine, beside a busy process).
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet --no-compile -c constraints.txt -e '.[test,study]'
+	$(BIN)/pip install --quiet -c constraints.txt -e '.[test,study]'
 	touch $(STAMP)
 
 install: $(STAMP) ## create .venv and install the package with its test and study extras
