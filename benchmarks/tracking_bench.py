@@ -75,7 +75,7 @@ def run_case(config: Config, strategy: Strategy, seed: int, guessing_s: float) -
 
 
 def row(case: Case, name: str, s: Score) -> str:
-    pct = lambda x: f"{100 * x:.0f} %"  # noqa: E731
+    pct = lambda x: f"{100 * x:.1f} %"  # noqa: E731
     return (
         f"| {case.strategy.value} | {case.guessing_s:.0f} s | {pct(case.looks_at_keys)} | {pct(case.found)}"
         f" | {name} | {pct(s.share_within())} | {pct(s.share_within(False))} | {pct(s.share_within(True))}"
@@ -132,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
         print(row(case, "face-only", case.face_only))
         print(row(case, "face + keys", case.face_keys))
         print(row(case, "fused", case.fused))
-    lives = ", ".join(f"{c.strategy.value} {100 * c.live.share_within():.0f} %" for c in cases)
+    lives = ", ".join(f"{c.strategy.value} {100 * c.live.share_within():.1f} %" for c in cases)
     cpu = ", ".join(f"{c.strategy.value} {c.cpu_s:.0f} s" for c in cases)
     print(f"\n(the live game's robot, fused: {lives}; CPU per player: {cpu})")
     return 0

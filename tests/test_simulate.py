@@ -1,10 +1,10 @@
 """Simulated studies through the real robot: players who read its body make fewer mistakes when it hints.
 
-The study test plays level 1 only (the tutorial) at N = 5 with fixed seeds, every player noticing the
-robot, on both cores; it is marked slow (18 sessions through the real robot stack). The control of
-the control: with Warm and Cold set to Neutral in the config, ERIK's advantage vanishes — the players
-read the robot's body, not the game's intent. That run has N_FLAT = 3: 3 against 5 can still reach
-p < 0.05 (at no crossing, p = 0.036), so the test fails if the advantage survives Neutral postures.
+The study test plays level 1 only (the tutorial) at N = 3 with fixed seeds, every player noticing the
+robot, on a pool of one worker per core; it is marked slow (11 sessions through the real robot stack).
+The control of the control: with Warm and Cold set to Neutral in the config, ERIK's advantage vanishes
+— the players read the robot's body, not the game's intent: each of the N_FLAT = 2 players makes about
+as many wrong guesses as the same player in control.
 """
 
 from __future__ import annotations
@@ -73,7 +73,8 @@ def test_hints_read_from_the_robots_body_reduce_wrong_guesses(tmp_path) -> None:
     assert all(float(r["head_pitch_deg"]) >= float(r["gaze_pitch_deg"]) for r in looking_down)  # eyes help
 
     neutral = _neutral_hints(config)
-    flat = simulate_study(neutral, pieces, [Condition.ERIK], N_FLAT, Strategy.HINTS, 7)  # control never hints
+    # control never hints; here in this process (the study above ran on the worker pool)
+    flat = simulate_study(neutral, pieces, [Condition.ERIK], N_FLAT, Strategy.HINTS, 7, jobs=1)
     assert not any(r.learned for r in flat), [(r.participant, r.wrong_total) for r in flat]
     for r in flat:  # a body that carries no hint helps no one: no better than the same player unhinted
         assert r.wrong_total >= 0.9 * wrong[(Condition.CONTROL, r.seed)], (r.seed, r.wrong_total, seen)

@@ -194,7 +194,8 @@ def test_bad_tracker_settings_are_refused() -> None:
 # --- Real detector on simulated frames ----------------------------------------------------------
 
 
-def track_still(config: CameraConfig, point: Point, frames: int = 10) -> FaceTarget | None:
+def track_still(config: CameraConfig, point: Point, frames: int = 30) -> FaceTarget | None:
+    """A second of a still player (the whole frame is searched ten times in it)."""
     sim = SimCamera(config, lambda: None, seed=3)
     tracking = FaceTracking(config)
     target = None
@@ -243,6 +244,31 @@ def test_a_walking_player_is_followed_with_little_lag_and_jitter() -> None:
     assert float(np.median(np.linalg.norm(settled, axis=1))) < 0.15
     assert jitter_m[0] < 0.02 and jitter_m[1] < 0.02 and jitter_m[2] < 0.05
     assert tracking.full_searches <= 3  # after finding the face, only the region around it is searched
+
+
+def test_with_no_face_in_sight_the_whole_frame_is_searched_every_third_frame_around_it_every_frame() -> None:
+    sim = SimCamera(LEVEL, lambda: None, seed=2)
+    tracking = FaceTracking(LEVEL)
+    frame = 0
+
+    def track(point: Point | None) -> FaceTarget | None:
+        nonlocal frame
+        target = tracking.track(sim.render(point), frame / FPS)
+        frame += 1
+        return target
+
+    for _ in range(int(FPS)):  # a second of the empty room: a whole-frame search every third frame
+        assert track(None) is None
+    assert tracking.full_searches == 10
+    player = (0.2, 1.6, 2.0)
+    found_after = next(i for i in range(1, 7) if (target := track(player)) is not None and target.visible)
+    assert found_after <= 3  # within a search period of walking in
+    searches = tracking.full_searches + tracking.nearer_checks
+    for _ in range(9):  # the face unseen (looking down) for 0.3 s, then back where it was
+        track(None)
+    assert 3 <= tracking.full_searches + tracking.nearer_checks - searches <= 4  # not on each of the 9 frames
+    back = track(player)
+    assert back is not None and back.visible and tracking.tracker.seen_t == (frame - 1) / FPS  # found near it
 
 
 def test_the_player_is_kept_among_spectators_nearest_first_then_continuity() -> None:
@@ -433,6 +459,21 @@ async def test_the_task_tracks_off_the_loop_publishes_and_closes_its_source() ->
     assert float(np.linalg.norm(np.subtract(published[-1].position_m, head))) < 0.2
     assert threading.get_ident() not in source.threads  # grabbing and detection ran in worker threads
     assert source.closed
+
+
+async def test_a_sped_up_clock_takes_frames_at_the_cameras_rate_of_wall_time() -> None:
+    """At speed 4 a frame every 4 periods of game time: as many frames a wall second as in real time."""
+    config = load_config().camera
+    source = WatchedSim(config, (0.3, 1.6, 1.7))
+    clock = ManualClock()
+    clock.speed = 4.0  # a virtual clock that says it runs four times faster than the wall
+    published: list[FaceTarget] = []
+    task = asyncio.create_task(run_face_tracking(config, source, clock, published.append))
+    for frame in range(12):  # a virtual frame period at a time: 12 periods, 3 frames
+        await until(lambda n=frame: len(published) == n // 4 + 1)
+        await clock.advance(1.0 / config.fps)
+    await stop(task)
+    assert [target.t for target in published] == pytest.approx([4 * i / config.fps for i in range(3)])
 
 
 class GatedSim(WatchedSim):

@@ -19,8 +19,10 @@ def configured() -> CameraConfig:
     return load_config().camera
 
 
-@cache
 def sim(noise_sigma: float = 3.0) -> SimCamera:
+    """A camera of its own per test: a shared one's noise and frame count would depend on which tests ran
+    before in the same process (the order a parallel run deals them), and some faces are found only on
+    some noise."""
     return SimCamera(configured(), lambda: None, noise_sigma=noise_sigma)
 
 

@@ -22,6 +22,13 @@ from avantsatie.clock import Clock, ticks
 from avantsatie.devices.camera.model import FrameSource
 
 
+def frame_period_s(clock: Clock, fps: float) -> float:
+    """Game seconds between the camera's frames: 1/fps, and under a sped-up clock (simulation) `speed`
+    times that — as many frames a wall second as in real time, not as many as the machine can grab and
+    search (a whole core, taken from the game it speeds up)."""
+    return max(1.0, clock.speed) / fps
+
+
 @dataclass(frozen=True, slots=True)
 class CameraFrame:
     """One frame as the camera delivered it: BGR pixels (shared, never written to) and when it was
@@ -98,7 +105,7 @@ class CameraFeed:
         the newest captured and not yet taken, waiting up to two frame periods for one."""
         if not self.fanout.every_frame:
             return self._grab()
-        wait_s = 2.0 / (self.fps * self.clock.speed)
+        wait_s = 2.0 * frame_period_s(self.clock, self.fps) / self.clock.speed
         with self._newest:
             if not self._fresh:
                 self._newest.wait_for(lambda: self._fresh, timeout=wait_s)
@@ -118,11 +125,11 @@ class CameraFeed:
             self._newest.notify_all()
 
     async def run(self) -> None:
-        """Capture one frame per camera period while a subscriber wants every frame (a late capture skips
-        its period, never queues it); idle otherwise. Until cancelled."""
+        """Capture one frame per camera period (`frame_period_s`) while a subscriber wants every frame (a
+        late capture skips its period, never queues it); idle otherwise. Until cancelled."""
         while True:
             await self.fanout.wait_every_frame()
-            async for _tick in ticks(self.clock, 1.0 / self.fps):
+            async for _tick in ticks(self.clock, frame_period_s(self.clock, self.fps)):
                 if not self.fanout.every_frame:
                     break
                 await asyncio.to_thread(self.capture)

@@ -27,6 +27,7 @@ import numpy as np
 from avantsatie.clock import Clock, ticks
 from avantsatie.config import CameraConfig
 from avantsatie.devices.camera.faces import NEAR_SEARCH_MARGIN, Face, FaceDetector
+from avantsatie.devices.camera.feed import frame_period_s
 from avantsatie.devices.camera.mode import CameraMode
 from avantsatie.devices.camera.model import CameraModel, FrameSource
 from avantsatie.devices.camera.motion import MotionCue
@@ -44,6 +45,11 @@ SWITCH_NEARER_M = 0.8  # a face this much nearer the lens than the followed one 
 FARTHER_SHARE = 0.2
 PLAYER_MEMORY_S = 10.0
 NEARER_CHECK_FRAMES = 10  # while following, the whole frame is searched this often for a nearer face
+# With no face where one was (the room empty, or the player looking down at the keys), the whole frame is
+# searched on every third frame only (10 times a second at 30 fps): one search costs as much as ~8 around
+# a face (docs/benchmarks.md), and on every frame it took a whole core in an empty room. A newcomer is
+# found within three frames; a face that comes back near where it was, at the next frame.
+FULL_SEARCH_FRAMES = 3
 MAX_WALK_M_S = 2.5  # the fastest a player moves, for that gate
 # The distance comes from the median box width of the last few frames: the cascade now and then
 # boxes a face 15 % small for one frame (clutter behind it), which would throw it 0.4 m back.
@@ -245,7 +251,8 @@ class FaceTracking:
     """One frame's work, done in the worker thread: grab, detect, track; and what moved (`moving`).
 
     While a face is followed the detector looks only around it (cheap); the whole frame is
-    searched when there is none, or when it was not found where it was.
+    searched when there is none, or when it was not found where it was, on every
+    `FULL_SEARCH_FRAMES`-th frame.
     """
 
     def __init__(self, config: CameraConfig) -> None:
@@ -257,6 +264,7 @@ class FaceTracking:
         self.moving: BodyMotion | None = None  # the bodies that moved in the last frame
         self.frames = 0
         self.full_searches = 0  # whole-frame searches because the followed face was not where it was
+        self._full_search_frame = -FULL_SEARCH_FRAMES  # the frame of the last whole-frame search
         self.nearer_checks = 0  # whole-frame searches for a nearer face (the player, among spectators)
         self.on_frame: Callable[[np.ndarray, float], None] | None = None  # a tap: each grabbed frame, its t
 
@@ -280,13 +288,15 @@ class FaceTracking:
         faces: list[Face] = []
         if followed is not None and self.frames % NEARER_CHECK_FRAMES == 0:
             self.nearer_checks += 1
+            self._full_search_frame = self.frames  # a whole-frame search too: none again on this frame
             faces = self.detector.detect(frame)
         elif followed is not None:
             walked_m = SEARCH_WALK_M_S * max(0.0, t - self.tracker.seen_t)
             reach = min(MAX_SEARCH_REACH, NEAR_SEARCH_MARGIN + walked_m / self.tracker.face_width_m)
             faces = self.detector.detect_near(frame, followed, reach)
-        if not faces:
+        if not faces and self.frames - self._full_search_frame >= FULL_SEARCH_FRAMES:
             self.full_searches += 1
+            self._full_search_frame = self.frames
             faces = self.detector.detect(frame)
         self.moving = self.motion.update(frame, t)
         return self.tracker.update(faces, t)
@@ -318,9 +328,9 @@ async def run_face_tracking(
     and, to `publish_motion`, the bodies seen moving; `on_frame(frame, t)` sees every frame grabbed
     (in the worker thread: the session recorder, which must not block).
 
-    One frame per 1/fps game seconds on absolute deadlines of `clock`; grabbing and detection run
-    in a worker thread, so the loop never blocks. When the work takes longer than a period (a slow
-    CPU, or a sped-up clock) frames are skipped, never queued. Owns `source`: closes it on exit.
+    One frame per `frame_period_s` (1/fps in real time) on absolute deadlines of `clock`; grabbing and
+    detection run in a worker thread, so the loop never blocks. When the work takes longer than a
+    period (a slow CPU) frames are skipped, never queued. Owns `source`: closes it on exit.
     `on_status(connected, detail)` hears when frames stop for `NO_FRAMES_S` and when they come back.
     """
     tracking = await asyncio.to_thread(FaceTracking, config)  # loading the cascade would stall the loop
@@ -331,7 +341,7 @@ async def run_face_tracking(
     )  # fmt: skip
     try:
         state = CameraState(on_status)
-        async for _tick in ticks(clock, 1.0 / config.fps):
+        async for _tick in ticks(clock, frame_period_s(clock, config.fps)):
             frames = tracking.frames
             target = await asyncio.to_thread(tracking.step, source, clock.now())
             state.frame(tracking.frames > frames, clock.now(), getattr(source, "mode", None))
