@@ -204,20 +204,29 @@ def wait_for_event(root: Path, kind: str, timeout_s: float = 60) -> Path:
     raise AssertionError(f"no {kind} event after {timeout_s} s")
 
 
-def forced_exit_against(servos: ServoProcess, config: Path, stall: str) -> tuple[int, str]:
-    """The game on the servo process's port; once the robot is up, stall the bus and signal twice."""
+def forced_exit_against(servos: ServoProcess, config: Path, *, resume: bool) -> tuple[int, str]:
+    """The game on the servo process's port; once the robot is up, stall the bus and signal twice; with
+    `resume`, the bus takes bytes again once the program has begun its forced exit (not at a time: a
+    graceful stop that the resumed bus let finish before the second signal came would test nothing)."""
     sessions = config.parent / "sessions"
     proc = start([*RUN, "--config", str(config), "--servo-port", servos.port, "--session-dir", str(sessions)])
     try:
         wait_for_event(sessions, "robot_ready")
-        servos.send(stall)
+        servos.send("stall")
         servos.expect("STALLED")
         proc.send_signal(signal.SIGTERM)
         assert proc.stderr is not None
         first = proc.stderr.readline()  # the first signal handled (two at once could merge into one)
         assert "SIGTERM received: stopping" in first, first
         proc.send_signal(signal.SIGTERM)
+        if resume:
+            forced = proc.stderr.readline()
+            assert "second SIGTERM: forced exit" in forced, forced
+            servos.send("resume")
+            servos.expect("RESUMED")
+            first += forced
         _, err = proc.communicate(timeout=30)  # bounded even while the servos take no byte
+        err = first + err
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -229,9 +238,8 @@ def forced_exit_against(servos: ServoProcess, config: Path, stall: str) -> tuple
 def test_a_forced_exit_turns_torque_off_at_servos_that_outlive_the_program(write_config: WriteConfig) -> None:
     servos = ServoProcess()
     try:
-        # the bus takes bytes again soon: the blocked torque-off write goes through, and is read back
-        code, err = forced_exit_against(servos, write_config(PATIENT), "stall 0.3")
-        servos.expect("RESUMED")
+        # the bus takes bytes again: the blocked torque-off write goes through, and is read back
+        code, err = forced_exit_against(servos, write_config(PATIENT), resume=True)
         state = servos.state()
     finally:
         servos.close()
@@ -244,7 +252,7 @@ def test_a_forced_exit_turns_torque_off_at_servos_that_outlive_the_program(write
 def test_a_forced_exit_is_bounded_when_the_servos_take_no_byte(write_config: WriteConfig) -> None:
     servos = ServoProcess()
     try:
-        code, err = forced_exit_against(servos, write_config(PATIENT), "stall")  # never reads again
+        code, err = forced_exit_against(servos, write_config(PATIENT), resume=False)  # never reads again
     finally:
         servos.close()
     assert code == 143 and "second SIGTERM: forced exit" in err, err
