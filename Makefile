@@ -7,10 +7,13 @@ export PYGAME_HIDE_SUPPORT_PROMPT := 1
 
 .PHONY: install lock run test bench lint check screens clean
 
+# The dependencies' bytecode is compiled after pip, on every core, without their own test suites (a third
+# of their source, never imported): pip compiles all of it on one.
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -c constraints.txt -e '.[test,study]'
+	$(BIN)/pip install --quiet --no-compile -c constraints.txt -e '.[test,study]'
+	$(BIN)/python -m compileall -q -j 0 -x '/tests?/' $(VENV)/lib > /dev/null
 	touch $(STAMP)
 
 install: $(STAMP) ## create .venv and install the package with its test and study extras
