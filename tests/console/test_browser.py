@@ -13,9 +13,13 @@ import pytest
 
 from avantsatie.game.session import read_events
 from tests.chromium import PHONE, assert_fits, browser, new_page, skip_without_chromium
-from tests.conftest import FAST_GAME, SHORT_SCORES, SUBPROCESS_ENV, WriteConfig
+from tests.conftest import FAST_GAME, SUBPROCESS_ENV, WriteConfig
 
 __all__ = ["browser"]  # the fixture
+
+# The shipped pieces (minutes of game), with a short start: the page must see the session move, and the
+# session must outlast the browser's start on a busy machine.
+LONG_GAME = {k: v for k, v in FAST_GAME.items() if k.startswith(("instruction_page_s", "level_transition_s"))}
 
 skip_without_chromium()
 
@@ -29,7 +33,7 @@ class Program:
 
 @pytest.fixture
 async def program(tmp_path: Path, write_config: WriteConfig) -> AsyncIterator[Program]:
-    config = write_config(FAST_GAME, scores=SHORT_SCORES)
+    config = write_config(LONG_GAME)  # still playing when the test aborts it, however long the browser takes
     root = tmp_path / "sessions"
     proc = await asyncio.create_subprocess_exec(
         sys.executable,
@@ -64,13 +68,17 @@ async def test_the_console_at_phone_size_follows_the_session_and_steers_it(
     response = await page.goto(program.url)
     assert response is not None and response.status == 200
     card = page.locator("#session-card")
-    await expect(card).to_have_attribute("data-screen", "start", timeout=30_000)
+    shown = await page.wait_for_function(
+        "() => document.getElementById('session-card').dataset.screen || null", timeout=30_000
+    )
+    first = await shown.json_value()  # the screen the session was at when the page came (the start, or later)
     await expect(page.locator("#session")).to_contain_text("anon")
     await expect(page.locator("#dev-servos")).to_have_attribute("data-state", "ok", timeout=30_000)
     await expect(page.locator("#dev-servos .dot")).to_have_class("dot green")
-    # The session moves on (the simulated player starts the game): the page follows, no reload.
+    # The session moves on (the simulated player plays): the page follows, no reload.
     await page.wait_for_function(
-        "() => !['start', ''].includes(document.getElementById('session-card').dataset.screen)",
+        "(first) => document.getElementById('session-card').dataset.screen !== first",
+        arg=first,
         timeout=60_000,
     )
     await page.wait_for_function("() => document.getElementById('camera').naturalWidth > 0", timeout=30_000)
