@@ -44,9 +44,12 @@ run: $(STAMP)
 # Bytecode caches (gitignored) are written even where PYTHONDONTWRITEBYTECODE is set (Python reads an
 # empty value as unset): the suite starts the program in dozens of subprocesses, each of which would
 # otherwise compile the package from source again.
+# While mypy runs, one collection of the tests writes their assert-rewritten bytecode (and the pytest
+# plugins'), which the six workers of a fresh clone would otherwise each write again (6 CPU s apiece).
 test: export PYTHONDONTWRITEBYTECODE :=
 test: $(STAMP)
-	$(BIN)/python -m mypy
+	$(BIN)/python -m pytest -q --collect-only > /dev/null 2>&1 & collecting=$$!; \
+		$(BIN)/python -m mypy; typed=$$?; wait $$collecting; exit $$typed
 	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(BIN)/python -m pytest -q -n 6 --dist worksteal
 
 bench: $(STAMP)
