@@ -22,6 +22,7 @@ import statistics
 from collections import deque
 from collections.abc import Callable, Sequence
 
+import cv2
 import numpy as np
 
 from avantsatie.clock import Clock, ticks
@@ -256,6 +257,10 @@ class FaceTracking:
     """
 
     def __init__(self, config: CameraConfig) -> None:
+        # OpenCV on one thread (process-wide): the tracking is one worker thread's work and keeps to one
+        # core, leaving the others to the loop and the recorder; OpenCV's own threads cost 20 % more CPU
+        # per search (73 against 60 ms a whole-frame search on two cores) for a quicker answer.
+        cv2.setNumThreads(1)
         self.config = config
         self.camera = CameraModel.from_config(config)
         self.detector = FaceDetector(config.detect_scale)
