@@ -44,13 +44,18 @@ run: $(STAMP)
 # Bytecode caches (gitignored) are written even where PYTHONDONTWRITEBYTECODE is set (Python reads an
 # empty value as unset): the suite starts the program in dozens of subprocesses, each of which would
 # otherwise compile the package from source again.
-# While mypy runs, one collection of the tests writes their assert-rewritten bytecode (and the pytest
-# plugins'), which the six workers of a fresh clone would otherwise each write again (6 CPU s apiece).
+# mypy runs beside the tests (it is one process; the tests' six keep the cores busy): its report follows
+# theirs, and either failing fails the target. First one collection of the tests writes their
+# assert-rewritten bytecode (and the pytest plugins'), which the six workers of a fresh clone would
+# otherwise each write again (6 CPU s apiece).
 test: export PYTHONDONTWRITEBYTECODE :=
 test: $(STAMP)
-	$(BIN)/python -m pytest -q --collect-only > /dev/null 2>&1 & collecting=$$!; \
-		$(BIN)/python -m mypy; typed=$$?; wait $$collecting; exit $$typed
-	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(BIN)/python -m pytest -q -n 6 --dist worksteal
+	@echo "mypy (its report after the tests'), then pytest -n 6"
+	@$(BIN)/python -m mypy > $(VENV)/mypy.log 2>&1 & typing=$$!; \
+	$(BIN)/python -m pytest -q --collect-only > /dev/null 2>&1; \
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(BIN)/python -m pytest -q -n 6 --dist worksteal; tested=$$?; \
+	wait $$typing; typed=$$?; echo "mypy:"; cat $(VENV)/mypy.log; \
+	[ $$tested -eq 0 ] && [ $$typed -eq 0 ]
 
 bench: $(STAMP)
 	@for b in benchmarks/*.py; do echo "== $$b"; SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(BIN)/python $$b || exit 1; done
