@@ -40,7 +40,7 @@ run: $(STAMP)
 
 # Six workers on two cores: many tests spend their time waiting on games that run in real time, so two
 # workers leave the cores idle. Measured on this 2-core machine beside two CPU-bound processes, from a fresh
-# clone (both installed with --no-compile then): 600 s with -n 6, 613 s with -n 4 (README, Tests).
+# clone (an earlier build, both installed with --no-compile): 600 s with -n 6, 613 s with -n 4.
 # Bytecode caches (gitignored) are written even where PYTHONDONTWRITEBYTECODE is set (Python reads an
 # empty value as unset): the suite starts the program in dozens of subprocesses, each of which would
 # otherwise compile the package from source again.
