@@ -220,11 +220,12 @@ def forced_exit_against(servos: ServoProcess, config: Path, *, resume: bool) -> 
         assert "SIGTERM received: stopping" in first, first
         proc.send_signal(signal.SIGTERM)
         if resume:
-            forced = proc.stderr.readline()
-            assert "second SIGTERM: forced exit" in forced, forced
+            while "second SIGTERM: forced exit" not in first:  # a warning of the stalled bus may come first
+                line = proc.stderr.readline()
+                assert line, first  # the program ended without a forced exit
+                first += line
             servos.send("resume")
             servos.expect("RESUMED")
-            first += forced
         _, err = proc.communicate(timeout=30)  # bounded even while the servos take no byte
         err = first + err
     finally:

@@ -3,8 +3,8 @@
 The study test plays level 1 only (the tutorial) at N = 3 with fixed seeds, every player noticing the
 robot, on a pool of one worker per core; it is marked slow (11 sessions through the real robot stack).
 The control of the control: with Warm and Cold set to Neutral in the config, ERIK's advantage vanishes
-— the players read the robot's body, not the game's intent: each of the N_FLAT = 2 players makes about
-as many wrong guesses as the same player in control.
+— the players read the robot's body, not the game's intent: each of the N_FLAT = 2 players makes at least
+90 % as many wrong guesses as the same player in control.
 """
 
 from __future__ import annotations
