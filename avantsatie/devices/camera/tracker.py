@@ -45,7 +45,7 @@ SWITCH_NEARER_M = 0.8  # a face this much nearer the lens than the followed one 
 # spectator taken for a while, moves it little. After that long unseen, a new player may stand anywhere.
 FARTHER_SHARE = 0.2
 PLAYER_MEMORY_S = 10.0
-NEARER_CHECK_FRAMES = 10  # while following, the whole frame is searched this often for a nearer face
+NEARER_CHECK_FRAMES = 15  # while following, the whole frame is searched this often for a nearer face (2×/s)
 # With no face where one was (the room empty, or the player looking down at the keys), the whole frame is
 # searched on every third frame only (10 times a second at 30 fps): one search costs as much as ~8 around
 # a face (docs/benchmarks.md), and on every frame it took a whole core in an empty room. A newcomer is
