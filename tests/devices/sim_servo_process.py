@@ -4,9 +4,8 @@
 
 Serves the shipped config's servos on a pty and prints `PORT <path>`. Commands, one per line on stdin:
 `stall` stops reading the port and fills its input queue (a bus that takes no more bytes: the driving
-program's writes block), then prints STALLED; `stall S` does the same and reads again after S seconds
-(prints RESUMED); `resume` reads again now (prints RESUMED); `state` prints one JSON line (torque per
-servo, corrupt packets seen). Ends at EOF.
+program's writes block), then prints STALLED; `resume` reads again (prints RESUMED); `state` prints one
+JSON line (torque per servo, corrupt packets seen). Ends at EOF.
 """
 
 from __future__ import annotations
@@ -46,25 +45,14 @@ async def main() -> None:
     print(f"PORT {sim.port_name}", flush=True)
     reader = asyncio.StreamReader()
     await loop.connect_read_pipe(lambda: asyncio.StreamReaderProtocol(reader), sys.stdin)
-    stalled = False
-
-    def resume() -> None:
-        nonlocal stalled
-        if stalled:
-            stalled = False
-            loop.add_reader(master, sim.pty.read_now)
-            print("RESUMED", flush=True)
-
     while line := (await reader.readline()).decode().split():
         if line[0] == "stall":
-            stalled = True
             loop.remove_reader(master)
             fill(slave)
             print("STALLED", flush=True)
-            if len(line) > 1:
-                loop.call_later(float(line[1]), resume)
         elif line[0] == "resume":
-            resume()
+            loop.add_reader(master, sim.pty.read_now)
+            print("RESUMED", flush=True)
         elif line[0] == "state":
             state = {"torque_on": list(sim.torque_on), "corrupt_packets": sim.corrupt_packets}
             print(json.dumps(state), flush=True)

@@ -259,7 +259,7 @@ class FaceTracking:
     def __init__(self, config: CameraConfig) -> None:
         # OpenCV on one thread (process-wide): the tracking is one worker thread's work and keeps to one
         # core, leaving the others to the loop and the recorder; OpenCV's own threads cost 20 % more CPU
-        # per search (73 against 60 ms of CPU a whole-frame search, this 2-core machine) for a quicker answer.
+        # per search (73 against 60 ms of CPU a whole-frame search, timed by hand here) for a quicker answer.
         cv2.setNumThreads(1)
         self.config = config
         self.camera = CameraModel.from_config(config)
